@@ -1,0 +1,151 @@
+"""Run a trained policy and record what it does.
+
+    python play.py --task go1_flat                                   # latest run, last checkpoint
+    python play.py --task go1_flat --load_run <run> --cmd 0.5,0,0 --steps 500 --json out.json --video out.mp4
+
+Observation noise is off. ``--json`` writes one record per policy step for world 0 (torques as applied by the
+simulator); ``--video`` renders world 0 offscreen with MuJoCo's Renderer (needs an OpenGL backend: MUJOCO_GL=egl or
+osmesa). The printed summary gives the mean |v_x - v_x^cmd| and whether world 0 fell.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "src"))
+
+from ftnet import cli  # noqa: E402
+from ftnet import go1  # noqa: E402
+
+
+def parse_cmd(text: str) -> tuple[float, float, float]:
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) != 3:
+        cli.fail(f"--cmd must be three numbers vx,vy,wz (m/s, m/s, rad/s), got {text!r}")
+    return vals  # type: ignore[return-value]
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    cli.add_common_args(p)
+    p.add_argument("--steps", type=int, default=500, help="policy steps to run (50 Hz; default 500 = 10 s)")
+    p.add_argument("--cmd", default=None, help="fixed velocity command vx,vy,wz (default: the task's random ones)")
+    p.add_argument("--json", default=None, help="write world 0's trajectory to this JSON file")
+    p.add_argument("--video", default=None, help="render world 0 to this MP4 file")
+    p.add_argument("--settle_s", type=float, default=2.0, help="seconds excluded from the tracking error at the start")
+    return p.parse_args(argv)
+
+
+def _open_video(path: str, mjm, fps: float):
+    """A (renderer, writer) pair, or a clear error when no OpenGL backend or video writer is available."""
+    import mujoco
+
+    try:
+        import imageio.v2 as imageio
+    except ImportError:
+        cli.fail("--video needs imageio with ffmpeg: pip install 'imageio[ffmpeg]'")
+    try:
+        renderer = mujoco.Renderer(mjm, height=480, width=640)
+    except Exception as e:  # mujoco raises plain Exceptions when no GL context can be made
+        cli.fail(
+            f"--video: no OpenGL backend available ({e}). Set MUJOCO_GL=egl (GPU) or MUJOCO_GL=osmesa "
+            "(CPU, apt-get install libosmesa6) and try again."
+        )
+    writer = imageio.get_writer(path, fps=fps, macro_block_size=1)
+    return renderer, writer
+
+
+def main(argv: list[str] | None = None) -> dict:
+    args = parse_args(argv)
+    task = cli.resolve_task(args.task)
+    device = cli.resolve_device(args.device)
+    num_envs = args.num_envs if args.num_envs is not None else 1
+    if num_envs < 1:
+        cli.fail(f"--num_envs must be at least 1, got {num_envs}")
+    if args.steps < 1:
+        cli.fail(f"--steps must be at least 1, got {args.steps}")
+    cmd = parse_cmd(args.cmd) if args.cmd else None
+    ckpt = cli.resolve_checkpoint(cli.resolve_run(args.load_run, cli.experiment_dir(args.logdir, task)), args.checkpoint)
+
+    import torch
+    from rsl_rl.runners import OnPolicyRunner
+
+    from ftnet.env import Go1Env
+
+    cli.setup_torch(device)
+    obs_cfg = dataclasses.replace(task.env.observations, add_noise=False)
+    env_cfg = dataclasses.replace(task.env, num_envs=num_envs, observations=obs_cfg)
+    if args.seed is not None:
+        env_cfg = dataclasses.replace(env_cfg, seed=args.seed)
+    env = Go1Env(env_cfg, device)
+    runner = OnPolicyRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device)
+    runner.load(str(ckpt), map_location=device)
+    policy = runner.get_inference_policy(device)
+    print(f"[ftnet] playing {ckpt} on {device} ({num_envs} world(s), {args.steps} steps)")
+    if cmd is not None:
+        env.set_commands(cmd)
+
+    video = _open_video(args.video, env.mjm, 1.0 / env.dt) if args.video else None
+    records, fell, vx_err = [], False, []
+    obs = env.get_observations()
+    settle_steps = int(args.settle_s / env.dt)
+    with torch.inference_mode():
+        for i in range(args.steps):
+            actions = policy(obs)
+            obs, _, dones, extras = env.step(actions)
+            # world 0 after the step (a fall resets the world: the record then shows the new episode)
+            terminated = bool(dones[0]) and not bool(extras["time_outs"][0])
+            fell = fell or terminated
+            rec = {
+                "t": round((i + 1) * env.dt, 6),
+                "cmd": env.commands[0].tolist(),
+                "base_lin_vel": env.base_lin_vel[0].tolist(),
+                "base_ang_vel": env.base_ang_vel[0].tolist(),
+                "base_pos": env.base_pos[0].tolist(),
+                "projected_gravity": env.projected_gravity[0].tolist(),
+                "contacts": env.foot_contact[0].int().tolist(),
+                "joint_pos": env.dof_pos[0].tolist(),
+                "joint_vel": env.dof_vel[0].tolist(),
+                "joint_torque": env.joint_torque[0].tolist(),
+                "actions": env.actions[0].tolist(),
+                "terminated": terminated,
+            }
+            records.append(rec)
+            if i >= settle_steps:
+                vx_err.append(abs(rec["base_lin_vel"][0] - rec["cmd"][0]))
+            if video is not None:
+                renderer, writer = video
+                renderer.update_scene(env.sim.world_data(0), camera="track")
+                writer.append_data(renderer.render())
+    if video is not None:
+        video[1].close()
+        print(f"[ftnet] video written to {args.video}")
+
+    summary = {
+        "checkpoint": str(ckpt),
+        "steps": args.steps,
+        "cmd": list(cmd) if cmd else None,
+        "mean_abs_vx_error": sum(vx_err) / len(vx_err) if vx_err else None,
+        "mean_vx": sum(r["base_lin_vel"][0] for r in records[settle_steps:]) / max(1, len(records[settle_steps:])),
+        "fell": fell,
+    }
+    print(f"[ftnet] play summary: {json.dumps(summary)}")
+    if args.json:
+        out = {"task": task.name, "dt": env.dt, "joint_names": list(go1.JOINT_NAMES), "summary": summary,
+               "records": records}
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        with open(args.json, "w") as f:
+            json.dump(out, f)
+        print(f"[ftnet] trajectory written to {args.json}")
+    return summary
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,131 @@
+"""What train.py and play.py share: argument parsing, device choice, run directories, checkpoints.
+
+User errors (unknown task, bad arguments, missing runs) exit with status 2 and a message that names the problem.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import sys
+from pathlib import Path
+
+os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")  # rsl_rl imports GitPython; no git binary is fine
+
+import torch
+
+from ftnet.registry import UnknownTaskError, load_task
+from ftnet.config import TaskCfg
+
+CPU_DEFAULT_NUM_ENVS = 16
+"""Worlds used on a CPU when --num_envs is not given (mujoco_warp on CPU is single-threaded)."""
+
+
+def fail(message: str) -> "NoReturn":  # noqa: F821
+    """Print ``message`` and exit with status 2 (a user error)."""
+    print(f"error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def add_common_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--task", default="go1_flat", help="task name, a module in tasks/ (default: go1_flat)")
+    p.add_argument("--num_envs", type=int, default=None, help="number of parallel worlds")
+    p.add_argument("--seed", type=int, default=None, help="random seed (default: the task's)")
+    p.add_argument("--device", default=None, help="torch/warp device: cuda:0 when available, else cpu")
+    p.add_argument("--logdir", default="logs", help="root of the run directories (default: logs/)")
+    p.add_argument("--load_run", default=None, help="run to load: a run name, a path, or 'latest'")
+    p.add_argument("--checkpoint", type=int, default=-1, help="iteration of model_<it>.pt to load (-1: last)")
+    p.add_argument("--headless", action="store_true", help="accepted for legged_gym compatibility (always headless)")
+
+
+def resolve_task(name: str) -> TaskCfg:
+    try:
+        return load_task(name)
+    except UnknownTaskError as e:
+        fail(str(e))
+
+
+def resolve_device(device: str | None) -> str:
+    """The requested device, or cuda:0 when CUDA is available, else cpu."""
+    if device is None:
+        return "cuda:0" if torch.cuda.is_available() else "cpu"
+    try:
+        dev = torch.device(device)
+    except RuntimeError:
+        fail(f"unknown device {device!r}: use cpu or cuda[:N]")
+    if dev.type == "cuda":
+        if not torch.cuda.is_available():
+            fail(f"device {device!r} requested but CUDA is not available on this machine; use --device cpu")
+        if dev.index is not None and dev.index >= torch.cuda.device_count():
+            fail(f"device {device!r} does not exist ({torch.cuda.device_count()} CUDA device(s))")
+        return f"cuda:{dev.index or 0}"
+    if dev.type != "cpu":
+        fail(f"unsupported device {device!r}: use cpu or cuda[:N]")
+    return "cpu"
+
+
+def resolve_num_envs(num_envs: int | None, task: TaskCfg, device: str) -> int:
+    if num_envs is not None:
+        if num_envs < 1:
+            fail(f"--num_envs must be at least 1, got {num_envs}")
+        return num_envs
+    if device == "cpu":
+        print(
+            f"note: running on the CPU with {CPU_DEFAULT_NUM_ENVS} worlds (mujoco_warp on CPU is single-threaded); "
+            f"the task's {task.env.num_envs} worlds are meant for a GPU. Set --num_envs to change this."
+        )
+        return CPU_DEFAULT_NUM_ENVS
+    return task.env.num_envs
+
+
+def setup_torch(device: str) -> None:
+    if device == "cpu":
+        torch.set_num_threads(1)  # measured ~9x faster than the default on 2 cores for these small networks
+
+
+def experiment_dir(logdir: str, task: TaskCfg) -> Path:
+    return Path(logdir) / task.train.experiment_name
+
+
+def list_runs(exp_dir: Path) -> list[Path]:
+    """Run directories of an experiment, oldest first (names start with a timestamp)."""
+    if not exp_dir.is_dir():
+        return []
+    return sorted(p for p in exp_dir.iterdir() if p.is_dir() and list(p.glob("model_*.pt")))
+
+
+def resolve_run(load_run: str | None, exp_dir: Path) -> Path:
+    """A run directory from a run name, a path, or 'latest' (the default)."""
+    runs = list_runs(exp_dir)
+    if load_run is None or load_run == "latest":
+        if not runs:
+            fail(f"no runs with checkpoints in {exp_dir}; train first (python train.py --task ...)")
+        return runs[-1]
+    path = Path(load_run)
+    if path.is_dir():
+        return path
+    matches = [r for r in runs if r.name == load_run or r.name.endswith("_" + load_run)]
+    if len(matches) >= 1:
+        return matches[-1]
+    known = ", ".join(r.name for r in runs) or "(none)"
+    fail(f"run {load_run!r} not found in {exp_dir}; runs there: {known}")
+
+
+def checkpoint_iteration(path: Path) -> int:
+    m = re.fullmatch(r"model_(\d+)\.pt", path.name)
+    return int(m.group(1)) if m else -1
+
+
+def resolve_checkpoint(run_dir: Path, checkpoint: int) -> Path:
+    """model_<checkpoint>.pt in run_dir, or the highest iteration when checkpoint is -1."""
+    models = sorted(run_dir.glob("model_*.pt"), key=checkpoint_iteration)
+    if not models:
+        fail(f"no model_*.pt checkpoints in {run_dir}")
+    if checkpoint == -1:
+        return models[-1]
+    path = run_dir / f"model_{checkpoint}.pt"
+    if not path.is_file():
+        its = ", ".join(str(checkpoint_iteration(m)) for m in models)
+        fail(f"checkpoint {path} not found; iterations there: {its}")
+    return path

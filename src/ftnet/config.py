@@ -1,0 +1,245 @@
+"""Typed, frozen configuration dataclasses for ftnet environments and training.
+
+Every field is keyword-only and documented where it is declared. Configs are never mutated after construction:
+derive a variant with :func:`dataclasses.replace` (tasks in ``tasks/`` do exactly that).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Mapping
+
+from ftnet import go1
+
+
+def _frozen_map(d: Mapping[str, float]) -> Mapping[str, float]:
+    return MappingProxyType(dict(d))
+
+
+@dataclass(frozen=True, kw_only=True)
+class SimCfg:
+    """Physics (mujoco_warp) settings."""
+
+    dt: float = 0.005
+    """Physics time step (s)."""
+    decimation: int = 4
+    """Physics steps per policy step: policy at 1 / (dt * decimation) = 50 Hz."""
+    nconmax: int = 16
+    """Contacts allocated per world (mujoco_warp pools them over all worlds)."""
+    njmax: int = 80
+    """Constraint rows allocated per world (4 per pyramidal contact, plus joint limits)."""
+    use_graph: bool = True
+    """Run the decimated physics step as one captured graph (CUDA graph on GPU, warp's CPU capture on CPU)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class CommandsCfg:
+    """Velocity commands (v_x, v_y, omega_z) in the base yaw frame."""
+
+    lin_vel_x: tuple[float, float] = (-1.0, 1.0)
+    """Range of the forward velocity command (m/s); contains the paper's 0.35 m/s walk."""
+    lin_vel_y: tuple[float, float] = (-0.5, 0.5)
+    """Range of the lateral velocity command (m/s)."""
+    ang_vel_yaw: tuple[float, float] = (-1.0, 1.0)
+    """Range of the yaw rate command (rad/s)."""
+    resampling_time_s: float = 10.0
+    """Commands are redrawn every this many seconds (and at every reset)."""
+    standing_threshold: float = 0.2
+    """A drawn planar command with |v_xy| below this is set to zero, so standing still is trained too."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class InitCfg:
+    """Randomised initial state at every reset."""
+
+    base_height: float = go1.INIT_BASE_HEIGHT
+    """Trunk height above the ground at spawn (m)."""
+    joint_pos_noise: float = 0.1
+    """Joint positions are the default pose plus U(-noise, noise) (rad), clipped to the joint range."""
+    base_lin_vel: float = 0.5
+    """Initial base linear velocity, each axis U(-v, v) (m/s)."""
+    base_ang_vel: float = 0.5
+    """Initial base angular velocity, each axis U(-w, w) (rad/s)."""
+    yaw_range: float = math.pi
+    """Initial heading U(-yaw_range, yaw_range) (rad)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class ObservationsCfg:
+    """Scales and noise of the observation o_t (paper Sec. III-A, 49 values).
+
+    o_t = [omega * ang_vel, g, cmd * (lin_vel, lin_vel, ang_vel), (q - q_default) * dof_pos, qdot * dof_vel,
+    a_{t-1}, c_t]. Noise is uniform, U(-1, 1) * noise * scale * noise_level, on the policy group only.
+    """
+
+    lin_vel_scale: float = 2.0
+    ang_vel_scale: float = 0.25
+    dof_pos_scale: float = 1.0
+    dof_vel_scale: float = 0.05
+    contact_force_scale: float = 0.01
+    """Scale of the privileged foot contact forces in the critic group (1/N)."""
+    contact_threshold: float = 1.0
+    """A foot is in contact when its normal force exceeds this (N): the booleans c_t."""
+    add_noise: bool = True
+    noise_level: float = 1.0
+    ang_vel_noise: float = 0.2
+    gravity_noise: float = 0.05
+    dof_pos_noise: float = 0.01
+    dof_vel_noise: float = 1.5
+    clip: float = 100.0
+    """Observations are clipped to [-clip, clip]."""
+
+
+TABLE_I_WEIGHTS = _frozen_map(
+    {
+        "tracking_lin_vel": 1.0,
+        "tracking_ang_vel": 0.5,
+        "lin_vel_z": -2.0,
+        "ang_vel_xy": -0.01,
+        "action_rate": -0.02,
+        "joint_acc": -2.5e-7,
+        "feet_air_time": 0.6,
+        "joint_motion_cosmetic_front": -0.05,
+        "joint_motion_cosmetic_rear": -0.2,
+    }
+)
+"""The non-heuristic reward terms of the paper's Table I with their weights w_i."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class RewardsCfg:
+    """Reward R_t = sum_i w_i r_i (paper Table I); each r_i is a function of that name in :mod:`ftnet.rewards`."""
+
+    weights: Mapping[str, float] = field(default_factory=lambda: TABLE_I_WEIGHTS)
+    """Term name -> weight w_i. Terms with weight 0 are not computed. Weights are multiplied by the policy dt
+    (legged_gym's convention, which Table I's weights follow)."""
+    tracking_sigma: float = 0.25
+    """Tracking terms are exp(-err^2 / sigma); sigma = 0.25 gives Table I's exp(-4 err^2)."""
+    feet_air_time_target: float = 0.5
+    """Table I's 0.5 s in sum_f (t_air,f - 0.5)."""
+    only_positive_rewards: bool = True
+    """Clip the total reward at zero from below (legged_gym default): avoids learning early termination."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "weights", _frozen_map(self.weights))
+
+
+@dataclass(frozen=True, kw_only=True)
+class TerminationCfg:
+    """When an episode ends."""
+
+    episode_length_s: float = 24.0
+    """Episode length (paper Sec. IV: 24 s); reaching it is a time-out (bootstrapped), not a failure."""
+    body_contact_force: float = 1.0
+    """Trunk, head or a thigh touching the ground with more than this normal force (N) terminates."""
+    max_tilt: float = 1.0
+    """Terminate when the trunk tilts more than this from upright (rad)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class EnvCfg:
+    """The Go1 environment."""
+
+    num_envs: int = 4096
+    """Number of parallel worlds."""
+    seed: int = 1
+    """Seed of the env's random draws (resets, commands, noise)."""
+    action_scale: float = 0.25
+    """q_d = q_default + action_scale * a_t."""
+    clip_actions: float = 100.0
+    """Actions are clipped to [-clip, clip] before scaling."""
+    sim: SimCfg = field(default_factory=SimCfg)
+    commands: CommandsCfg = field(default_factory=CommandsCfg)
+    init: InitCfg = field(default_factory=InitCfg)
+    observations: ObservationsCfg = field(default_factory=ObservationsCfg)
+    rewards: RewardsCfg = field(default_factory=RewardsCfg)
+    termination: TerminationCfg = field(default_factory=TerminationCfg)
+
+    @property
+    def policy_dt(self) -> float:
+        return self.sim.dt * self.sim.decimation
+
+
+@dataclass(frozen=True, kw_only=True)
+class PPOCfg:
+    """rsl-rl PPO hyperparameters (legged_gym's)."""
+
+    num_learning_epochs: int = 5
+    num_mini_batches: int = 4
+    clip_param: float = 0.2
+    gamma: float = 0.99
+    lam: float = 0.95
+    value_loss_coef: float = 1.0
+    entropy_coef: float = 0.01
+    learning_rate: float = 1.0e-3
+    max_grad_norm: float = 1.0
+    schedule: str = "adaptive"
+    desired_kl: float = 0.01
+    use_clipped_value_loss: bool = True
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrainCfg:
+    """The rsl-rl runner configuration."""
+
+    experiment_name: str
+    """Runs go to <logdir>/<experiment_name>/<timestamp>_<run_name>/."""
+    max_iterations: int = 1500
+    num_steps_per_env: int = 24
+    save_interval: int = 50
+    actor_hidden_dims: tuple[int, ...] = (512, 256, 128)
+    critic_hidden_dims: tuple[int, ...] = (512, 256, 128)
+    activation: str = "elu"
+    init_noise_std: float = 1.0
+    obs_normalization: bool = False
+    """Empirical observation normalisation in rsl-rl (off: o_t is already scaled)."""
+    ppo: PPOCfg = field(default_factory=PPOCfg)
+
+    def to_rsl_rl(self) -> dict[str, Any]:
+        """The dict that rsl_rl's OnPolicyRunner takes."""
+        return {
+            "num_steps_per_env": self.num_steps_per_env,
+            "save_interval": self.save_interval,
+            "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+            "algorithm": {"class_name": "PPO", **dataclasses.asdict(self.ppo)},
+            "actor": {
+                "class_name": "MLPModel",
+                "hidden_dims": list(self.actor_hidden_dims),
+                "activation": self.activation,
+                "obs_normalization": self.obs_normalization,
+                "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": self.init_noise_std},
+            },
+            "critic": {
+                "class_name": "MLPModel",
+                "hidden_dims": list(self.critic_hidden_dims),
+                "activation": self.activation,
+                "obs_normalization": self.obs_normalization,
+            },
+            "logger": "tensorboard",
+            "check_for_nan": True,
+        }
+
+
+@dataclass(frozen=True, kw_only=True)
+class TaskCfg:
+    """A task: an environment and how to train on it."""
+
+    name: str
+    """Task name, as given to ``--task``."""
+    description: str
+    env: EnvCfg
+    train: TrainCfg
+
+
+def to_dict(cfg: Any) -> Any:
+    """A JSON-friendly dict of a config (mappings and tuples included)."""
+    if dataclasses.is_dataclass(cfg):
+        return {f.name: to_dict(getattr(cfg, f.name)) for f in dataclasses.fields(cfg)}
+    if isinstance(cfg, Mapping):
+        return {k: to_dict(v) for k, v in cfg.items()}
+    if isinstance(cfg, (tuple, list)):
+        return [to_dict(v) for v in cfg]
+    return cfg

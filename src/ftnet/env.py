@@ -1,0 +1,255 @@
+"""The Go1 locomotion environment: an ``rsl_rl.env.VecEnv`` over mujoco_warp.
+
+One policy step (50 Hz) = write the joint targets q_d = q_default + action_scale * a into ``ctrl`` in place,
+launch the captured graph of ``decimation`` physics steps, then, all on the device and without host
+synchronisation: refresh the state buffers, check terminations, compute the rewards, reset the finished worlds
+(masked writes, so the other worlds are untouched), resample commands, and build the observations.
+
+State buffers that reward and observation functions read (all (num_envs, ...), base frame unless noted):
+    base_pos (3, world), base_quat (4), base_lin_vel (3), base_ang_vel (3), projected_gravity (3),
+    base_height (), dof_pos (12), dof_vel (12), last_dof_vel (12), actions (12), last_actions (12),
+    commands (3), foot_force (4, N), foot_contact (4, bool), feet_air_time (4, s),
+    feet_first_contact (4, bool), feet_air_time_at_touchdown (4, s), body_contact (bool), joint_torque (12).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from tensordict import TensorDict
+
+from rsl_rl.env import VecEnv
+
+from ftnet import go1, observations
+from ftnet.config import EnvCfg
+from ftnet.math import quat_rotate_inverse, yaw_quat
+from ftnet.rewards import RewardManager
+from ftnet.scene import build_flat_scene
+from ftnet.sim import Simulator
+
+
+class Go1Env(VecEnv):
+    """Go1 velocity tracking (legged_gym-style) on mujoco_warp."""
+
+    def __init__(self, cfg: EnvCfg, device: str | torch.device = "cpu") -> None:
+        if cfg.num_envs < 1:
+            raise ValueError(f"num_envs must be at least 1, got {cfg.num_envs}")
+        self.cfg = cfg
+        self.device = torch.device(device)
+        self.num_envs = cfg.num_envs
+        self.num_actions = go1.NUM_JOINTS
+        self.dt = cfg.policy_dt
+        self.max_episode_length_s = cfg.termination.episode_length_s
+        self.max_episode_length = int(math.ceil(self.max_episode_length_s / self.dt))
+        self._resample_steps = max(1, int(round(cfg.commands.resampling_time_s / self.dt)))
+        self.generator = torch.Generator(device=self.device)
+        self.generator.manual_seed(cfg.seed)
+
+        self.mjm = build_flat_scene()
+        self.sim = Simulator(
+            self.mjm,
+            self.num_envs,
+            self.device,
+            decimation=cfg.sim.decimation,
+            nconmax=cfg.sim.nconmax,
+            njmax=cfg.sim.njmax,
+            use_graph=cfg.sim.use_graph,
+        )
+        if abs(self.mjm.opt.timestep - cfg.sim.dt) > 1e-12:
+            raise ValueError(f"MJCF timestep {self.mjm.opt.timestep} differs from SimCfg.dt {cfg.sim.dt}")
+        self.reward_manager = RewardManager(cfg.rewards, self.dt, self.num_envs, self.device)
+        self._init_buffers()
+        self._ep_reward_means = torch.zeros(len(self.reward_manager.names), device=self.device)
+        self._ep_termination_means = torch.zeros(3, device=self.device)
+        self.extras: dict = {"log": {}}
+
+        all_worlds = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+        self.reset(all_worlds)
+        if cfg.sim.use_graph:
+            self.sim.compile()
+        self._compute_observations()
+
+    # ------------------------------------------------------------------------------------------------------------
+    def _init_buffers(self) -> None:
+        n, dev = self.num_envs, self.device
+        f32 = dict(device=dev, dtype=torch.float32)
+        self.default_dof_pos = torch.tensor(go1.DEFAULT_JOINT_POS, **f32)
+        lo, hi = zip(*(go1.JOINT_RANGE[j] for j in go1.JOINT_TYPES))
+        self.dof_lower = torch.tensor(lo * 4, **f32)
+        self.dof_upper = torch.tensor(hi * 4, **f32)
+        adr = {self.mjm.sensor(i).name: int(self.mjm.sensor_adr[i]) for i in range(self.mjm.nsensor)}
+        self._foot_sensor_idx = torch.tensor([adr[s] for s in go1.FOOT_TOUCH_SENSORS], device=dev)
+        self._body_sensor_idx = torch.tensor([adr[s] for s in go1.BODY_TOUCH_SENSORS], device=dev)
+        self._noise_scale = observations.noise_scale_vector(self.cfg.observations, dev)
+        self._gravity_dir = torch.tensor([0.0, 0.0, -1.0], **f32).expand(n, 3)
+        oc = self.cfg.observations
+        self.command_scale = torch.tensor([oc.lin_vel_scale, oc.lin_vel_scale, oc.ang_vel_scale], **f32)
+        self.front_joints = torch.tensor(go1.FRONT_JOINTS, device=dev)
+        self.rear_joints = torch.tensor(go1.REAR_JOINTS, device=dev)
+
+        self.actions = torch.zeros(n, self.num_actions, **f32)
+        self.last_actions = torch.zeros_like(self.actions)
+        self.last_dof_vel = torch.zeros(n, go1.NUM_JOINTS, **f32)
+        self.commands = torch.zeros(n, 3, **f32)
+        self.feet_air_time = torch.zeros(n, 4, **f32)
+        self.feet_air_time_at_touchdown = torch.zeros(n, 4, **f32)
+        self.feet_first_contact = torch.zeros(n, 4, device=dev, dtype=torch.bool)
+        self.last_foot_contact = torch.zeros(n, 4, device=dev, dtype=torch.bool)
+        self.episode_length_buf = torch.zeros(n, device=dev, dtype=torch.long)
+        self.terminated = torch.zeros(n, device=dev, dtype=torch.bool)
+        self.time_outs = torch.zeros(n, device=dev, dtype=torch.bool)
+
+        # zero-copy views of the simulator state
+        self.base_pos = self.sim.qpos[:, 0:3]
+        self.base_quat = self.sim.qpos[:, 3:7]
+        self.dof_pos = self.sim.qpos[:, 7:19]
+        self.dof_vel = self.sim.qvel[:, 6:18]
+        self.joint_torque = self.sim.actuator_force
+        self._refresh_state()
+
+    def _uniform(self, shape: tuple[int, ...], low: float, high: float) -> torch.Tensor:
+        return low + (high - low) * torch.rand(shape, device=self.device, generator=self.generator)
+
+    def _refresh_state(self) -> None:
+        """Derived state from the simulator views (after a physics step or a reset)."""
+        qvel = self.sim.qvel
+        self.base_lin_vel = quat_rotate_inverse(self.base_quat, qvel[:, 0:3])
+        self.base_ang_vel = qvel[:, 3:6].clone()  # free-joint angular velocity is already in the base frame
+        self.projected_gravity = quat_rotate_inverse(self.base_quat, self._gravity_dir)
+        self.base_height = self.base_pos[:, 2].clone()
+        sensors = self.sim.sensordata
+        self.foot_force = sensors[:, self._foot_sensor_idx]
+        self.foot_contact = self.foot_force > self.cfg.observations.contact_threshold
+        self.body_contact = (sensors[:, self._body_sensor_idx] > self.cfg.termination.body_contact_force).any(dim=1)
+
+    def _update_feet_air_time(self) -> None:
+        """legged_gym's air-time bookkeeping (contact filtered over two steps against sensor flicker)."""
+        contact_filt = self.foot_contact | self.last_foot_contact
+        self.last_foot_contact = self.foot_contact
+        self.feet_first_contact = (self.feet_air_time > 0.0) & contact_filt
+        self.feet_air_time += self.dt
+        self.feet_air_time_at_touchdown = self.feet_air_time * self.feet_first_contact
+        self.feet_air_time = self.feet_air_time * ~contact_filt
+
+    # ------------------------------------------------------------------------------------------------------------
+    def get_observations(self) -> TensorDict:
+        return self._obs
+
+    def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        clip = self.cfg.clip_actions
+        self.actions = torch.clamp(actions.to(self.device), -clip, clip)
+        self.sim.ctrl.copy_(self.default_dof_pos + self.cfg.action_scale * self.actions)
+        self.sim.step()
+
+        self.episode_length_buf += 1
+        self._refresh_state()
+        self._update_feet_air_time()
+        self._check_termination()
+        rewards = self.reward_manager.compute(self)
+        dones = self.terminated | self.time_outs
+        self._log_finished_episodes(dones)
+        self.reset(dones)
+        self._resample_commands(self.episode_length_buf % self._resample_steps == 0)
+        self._compute_observations()
+        self.last_actions = self.actions.clone()
+        self.last_dof_vel = self.dof_vel.clone()
+        self.extras["time_outs"] = self.time_outs
+        return self._obs, rewards, dones, self.extras
+
+    def _check_termination(self) -> None:
+        tilt_limit = -math.cos(self.cfg.termination.max_tilt)
+        self.tilted = self.projected_gravity[:, 2] > tilt_limit
+        self.terminated = self.body_contact | self.tilted
+        self.time_outs = (self.episode_length_buf >= self.max_episode_length) & ~self.terminated
+
+    def _log_finished_episodes(self, dones: torch.Tensor) -> None:
+        """Per-term episode reward sums (mean over the episodes that ended this step, per second of the maximum
+        episode length, as legged_gym logs them) and termination causes, without host synchronisation: when no
+        episode ended, the previous means are kept."""
+        n = dones.sum()
+        any_done = n > 0
+        w = dones.float().unsqueeze(1) / n.clamp(min=1)
+        rew_means = (self.reward_manager.episode_sums * w).sum(dim=0) / self.max_episode_length_s
+        self._ep_reward_means = torch.where(any_done, rew_means, self._ep_reward_means)
+        causes = torch.stack([self.time_outs, self.body_contact & dones, self.tilted & dones], dim=1).float()
+        self._ep_termination_means = torch.where(any_done, (causes * w).sum(dim=0), self._ep_termination_means)
+        log = {f"Episode_Reward/{k}": self._ep_reward_means[i] for i, k in enumerate(self.reward_manager.names)}
+        for i, k in enumerate(("time_out", "body_contact", "tilt")):
+            log[f"Episode_Termination/{k}"] = self._ep_termination_means[i]
+        log["Sim/overflow_worlds"] = (self.sim.overflow != 0).sum().float()
+        self.extras["log"] = log
+
+    # ------------------------------------------------------------------------------------------------------------
+    def reset(self, mask: torch.Tensor) -> None:
+        """Reset the worlds where ``mask`` (num_envs,) is True: new randomised pose and joint noise, new commands.
+
+        Written with masked in-place copies, so worlds outside the mask are bit-identical and nothing synchronises.
+        """
+        n, ic = self.num_envs, self.cfg.init
+        m1 = mask.unsqueeze(1)
+        yaw = self._uniform((n,), -ic.yaw_range, ic.yaw_range)
+        pos = torch.zeros(n, 3, device=self.device)
+        pos[:, 2] = ic.base_height
+        q = self.default_dof_pos + self._uniform((n, go1.NUM_JOINTS), -ic.joint_pos_noise, ic.joint_pos_noise)
+        q = torch.clamp(q, self.dof_lower, self.dof_upper)
+        new_qpos = torch.cat([pos, yaw_quat(yaw), q], dim=1)
+        new_qvel = torch.cat(
+            [
+                self._uniform((n, 3), -ic.base_lin_vel, ic.base_lin_vel),
+                self._uniform((n, 3), -ic.base_ang_vel, ic.base_ang_vel),
+                torch.zeros(n, go1.NUM_JOINTS, device=self.device),
+            ],
+            dim=1,
+        )
+        sim = self.sim
+        sim.qpos.copy_(torch.where(m1, new_qpos, sim.qpos))
+        sim.qvel.copy_(torch.where(m1, new_qvel, sim.qvel))
+        sim.qacc_warmstart.copy_(torch.where(m1, 0.0, sim.qacc_warmstart))
+        sim.ctrl.copy_(torch.where(m1, q, sim.ctrl))
+        sim.time.copy_(torch.where(mask, 0.0, sim.time))
+
+        self.actions = torch.where(m1, 0.0, self.actions)
+        self.last_actions = torch.where(m1, 0.0, self.last_actions)
+        self.feet_air_time = torch.where(m1, 0.0, self.feet_air_time)
+        self.last_foot_contact = self.last_foot_contact & ~m1
+        self.episode_length_buf = torch.where(mask, 0, self.episode_length_buf)
+        self.reward_manager.episode_sums *= ~m1
+        self._refresh_state()
+        # contact sensors of a reset world describe its old state until the next physics step: clear them
+        self.foot_force = torch.where(m1, 0.0, self.foot_force)
+        self.foot_contact = self.foot_contact & ~m1
+        self.last_dof_vel = torch.where(m1, 0.0, self.last_dof_vel)
+        self._resample_commands(mask)
+
+    def _resample_commands(self, mask: torch.Tensor) -> None:
+        c, n = self.cfg.commands, self.num_envs
+        cmd = torch.stack(
+            [
+                self._uniform((n,), *c.lin_vel_x),
+                self._uniform((n,), *c.lin_vel_y),
+                self._uniform((n,), *c.ang_vel_yaw),
+            ],
+            dim=1,
+        )
+        standing = torch.norm(cmd[:, :2], dim=1, keepdim=True) < c.standing_threshold
+        cmd[:, :2] = torch.where(standing, 0.0, cmd[:, :2])
+        self.commands = torch.where(mask.unsqueeze(1), cmd, self.commands)
+
+    def set_commands(self, cmd: torch.Tensor | tuple[float, float, float]) -> None:
+        """Fix the commands of every world (play and evaluation); resampling is then off."""
+        self.commands = torch.as_tensor(cmd, device=self.device, dtype=torch.float32).expand(self.num_envs, 3).clone()
+        self._resample_steps = 1 << 62
+
+    def _compute_observations(self) -> None:
+        o_t = observations.policy_obs(self)
+        critic = observations.critic_obs(self, o_t)
+        clip = self.cfg.observations.clip
+        if self.cfg.observations.add_noise:
+            noise = (2.0 * torch.rand(o_t.shape, device=self.device, generator=self.generator) - 1.0)
+            o_t = o_t + noise * self._noise_scale
+        self._obs = TensorDict(
+            {"policy": torch.clamp(o_t, -clip, clip), "critic": torch.clamp(critic, -clip, clip)},
+            batch_size=[self.num_envs],
+            device=self.device,
+        )

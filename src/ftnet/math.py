@@ -1,0 +1,32 @@
+"""Batched quaternion helpers (MuJoCo convention: q = (w, x, y, z), body-to-world)."""
+
+from __future__ import annotations
+
+import torch
+
+
+def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """Rotate vectors v (B, 3) from the body frame to the world frame by unit quaternions q (B, 4)."""
+    w, u = q[:, :1], q[:, 1:]
+    t = 2.0 * torch.cross(u, v, dim=-1)
+    return v + w * t + torch.cross(u, t, dim=-1)
+
+
+def quat_rotate_inverse(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """Rotate world-frame vectors v (B, 3) into the body frame of q (B, 4)."""
+    w, u = q[:, :1], -q[:, 1:]
+    t = 2.0 * torch.cross(u, v, dim=-1)
+    return v + w * t + torch.cross(u, t, dim=-1)
+
+
+def yaw_quat(yaw: torch.Tensor) -> torch.Tensor:
+    """Quaternions (B, 4) of a rotation by yaw (B,) about the world z axis."""
+    half = 0.5 * yaw
+    zeros = torch.zeros_like(half)
+    return torch.stack([torch.cos(half), zeros, zeros, torch.sin(half)], dim=-1)
+
+
+def quat_yaw(q: torch.Tensor) -> torch.Tensor:
+    """Heading (B,) of quaternions q (B, 4)."""
+    w, x, y, z = q.unbind(-1)
+    return torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))

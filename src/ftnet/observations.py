@@ -1,0 +1,88 @@
+"""Observation groups of the Go1 env.
+
+``"policy"``: the paper's o_t in R^49 (Sec. III-A), in this order and with these scales
+(:class:`ftnet.config.ObservationsCfg`):
+
+==========  =====  =========================================================  =========  ==========
+slice       size   quantity                                                   scale      noise (x scale)
+==========  =====  =========================================================  =========  ==========
+0:3         3      base angular velocity omega_t (base frame)                 0.25       0.2
+3:6         3      projected gravity g_t (unit vector, base frame)            1          0.05
+6:9         3      velocity command (v_x, v_y, omega_z)                       2, 2, 0.25 0
+9:21        12     joint positions q_t - q_default                            1          0.01
+21:33       12     joint velocities qdot_t                                    0.05       1.5
+33:45       12     last actions a_{t-1}                                       1          0
+45:49       4      foot contact booleans c_t (normal force > threshold)       1          0
+==========  =====  =========================================================  =========  ==========
+
+``"critic"`` (privileged, noise free): o_t, then base linear velocity (base frame, x2.0), foot normal contact
+forces (x0.01, N) and the trunk height above the ground (m): 49 + 3 + 4 + 1 = 57 values.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import torch
+
+from ftnet.config import ObservationsCfg
+
+if TYPE_CHECKING:
+    from ftnet.env import Go1Env
+
+POLICY_DIM = 49
+CRITIC_DIM = POLICY_DIM + 3 + 4 + 1
+POLICY_SLICES = {
+    "base_ang_vel": slice(0, 3),
+    "projected_gravity": slice(3, 6),
+    "commands": slice(6, 9),
+    "joint_pos": slice(9, 21),
+    "joint_vel": slice(21, 33),
+    "last_actions": slice(33, 45),
+    "contacts": slice(45, 49),
+}
+"""Where each quantity sits in o_t."""
+
+
+def policy_obs(env: Go1Env) -> torch.Tensor:
+    """o_t (num_envs, 49), scaled, before noise."""
+    c = env.cfg.observations
+    return torch.cat(
+        [
+            env.base_ang_vel * c.ang_vel_scale,
+            env.projected_gravity,
+            env.commands * env.command_scale,
+            (env.dof_pos - env.default_dof_pos) * c.dof_pos_scale,
+            env.dof_vel * c.dof_vel_scale,
+            env.actions,
+            env.foot_contact.float(),
+        ],
+        dim=-1,
+    )
+
+
+def critic_obs(env: Go1Env, o_t: torch.Tensor) -> torch.Tensor:
+    """The privileged critic group (num_envs, 57)."""
+    c = env.cfg.observations
+    return torch.cat(
+        [
+            o_t,
+            env.base_lin_vel * c.lin_vel_scale,
+            env.foot_force * c.contact_force_scale,
+            env.base_height.unsqueeze(-1),
+        ],
+        dim=-1,
+    )
+
+
+def noise_scale_vector(cfg: ObservationsCfg, device: torch.device) -> torch.Tensor:
+    """Per-entry amplitude of the uniform noise added to o_t (zero where no noise is added)."""
+    v = torch.zeros(POLICY_DIM, device=device)
+    if not cfg.add_noise:
+        return v
+    s = POLICY_SLICES
+    v[s["base_ang_vel"]] = cfg.ang_vel_noise * cfg.ang_vel_scale
+    v[s["projected_gravity"]] = cfg.gravity_noise
+    v[s["joint_pos"]] = cfg.dof_pos_noise * cfg.dof_pos_scale
+    v[s["joint_vel"]] = cfg.dof_vel_noise * cfg.dof_vel_scale
+    return v * cfg.noise_level

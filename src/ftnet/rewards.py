@@ -1,0 +1,118 @@
+"""Reward terms of the paper's Table I, one function per term, found by name.
+
+Each term ``r_i(env) -> (num_envs,)`` reads the env's state buffers (documented on :class:`ftnet.env.Go1Env`).
+The weights w_i live in :class:`ftnet.config.RewardsCfg`; the total is R_t = sum_i w_i r_i * dt (legged_gym's
+convention, which Table I's weights follow). A new term is a new function decorated with ``@term``; it is switched
+on by giving it a weight in the task config. The VHIP and support-polygon terms (Table I, red rows) register here
+in the same way.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Callable
+
+import torch
+
+from ftnet.config import RewardsCfg
+
+if TYPE_CHECKING:
+    from ftnet.env import Go1Env
+
+RewardFn = Callable[["Go1Env"], torch.Tensor]
+TERMS: dict[str, RewardFn] = {}
+"""Every registered reward term, by name."""
+
+
+def term(fn: RewardFn) -> RewardFn:
+    """Register a reward term under its function name."""
+    TERMS[fn.__name__] = fn
+    return fn
+
+
+# --- Table I, task terms ---------------------------------------------------------------------------------------
+@term
+def tracking_lin_vel(env: Go1Env) -> torch.Tensor:
+    """x,y velocity tracking: exp{-4 (v_xy - v_xy^cmd)^2} (base frame), with sigma = 0.25."""
+    err = torch.sum(torch.square(env.commands[:, :2] - env.base_lin_vel[:, :2]), dim=1)
+    return torch.exp(-err / env.cfg.rewards.tracking_sigma)
+
+
+@term
+def tracking_ang_vel(env: Go1Env) -> torch.Tensor:
+    """yaw velocity tracking: exp{-4 (omega_z - omega_z^cmd)^2}."""
+    err = torch.square(env.commands[:, 2] - env.base_ang_vel[:, 2])
+    return torch.exp(-err / env.cfg.rewards.tracking_sigma)
+
+
+@term
+def lin_vel_z(env: Go1Env) -> torch.Tensor:
+    """z velocity: v_z^2. Table I prints v_z; a signed v_z with a negative weight would reward falling, so the
+    square (as in legged_gym, where the term comes from) is used."""
+    return torch.square(env.base_lin_vel[:, 2])
+
+
+@term
+def ang_vel_xy(env: Go1Env) -> torch.Tensor:
+    """roll/pitch angular velocity: omega_x^2 + omega_y^2 (Table I prints (omega_x + omega_y)^2, legged_gym's
+    sum of squares is meant: it penalises rocking in both axes independently)."""
+    return torch.sum(torch.square(env.base_ang_vel[:, :2]), dim=1)
+
+
+@term
+def action_rate(env: Go1Env) -> torch.Tensor:
+    """action rate: sum_j (a_t - a_{t-1})^2."""
+    return torch.sum(torch.square(env.actions - env.last_actions), dim=1)
+
+
+@term
+def joint_acc(env: Go1Env) -> torch.Tensor:
+    """joint acceleration: sum_j qddot^2, qddot by finite difference over one policy step."""
+    return torch.sum(torch.square((env.dof_vel - env.last_dof_vel) / env.dt), dim=1)
+
+
+@term
+def feet_air_time(env: Go1Env) -> torch.Tensor:
+    """feet air time: sum_f (t_air,f - 0.5) at each touchdown; zero when the planar command is below 0.1 m/s."""
+    target = env.cfg.rewards.feet_air_time_target
+    rew = torch.sum((env.feet_air_time_at_touchdown - target) * env.feet_first_contact, dim=1)
+    return rew * (torch.norm(env.commands[:, :2], dim=1) > 0.1)
+
+
+def _cosmetic(env: Go1Env, joints: torch.Tensor) -> torch.Tensor:
+    return torch.sum(torch.square(env.dof_pos[:, joints] - env.default_dof_pos[joints]), dim=1)
+
+
+@term
+def joint_motion_cosmetic_front(env: Go1Env) -> torch.Tensor:
+    """joint motion cosmetic (front legs FR, FL): sum_j (q - q_init)^2."""
+    return _cosmetic(env, env.front_joints)
+
+
+@term
+def joint_motion_cosmetic_rear(env: Go1Env) -> torch.Tensor:
+    """joint motion cosmetic (rear legs RR, RL): sum_j (q - q_init)^2."""
+    return _cosmetic(env, env.rear_joints)
+
+
+# --- the manager -----------------------------------------------------------------------------------------------
+class RewardManager:
+    """Evaluates the weighted terms, keeps per-episode sums per term."""
+
+    def __init__(self, cfg: RewardsCfg, dt: float, num_envs: int, device: torch.device) -> None:
+        unknown = sorted(set(cfg.weights) - set(TERMS))
+        if unknown:
+            raise ValueError(f"unknown reward terms {unknown}; known: {sorted(TERMS)}")
+        self.cfg = cfg
+        self.names = [n for n, w in cfg.weights.items() if w != 0.0]
+        self.scales = [cfg.weights[n] * dt for n in self.names]
+        self.episode_sums = torch.zeros(num_envs, len(self.names), device=device)
+        """Per-episode sum of each weighted term, columns in the order of ``names``."""
+
+    def compute(self, env: Go1Env) -> torch.Tensor:
+        """R_t = sum_i w_i dt r_i (num_envs,), clipped at zero if ``only_positive_rewards``."""
+        values = torch.stack([TERMS[n](env) * s for n, s in zip(self.names, self.scales)], dim=1)
+        self.episode_sums += values
+        total = values.sum(dim=1)
+        if self.cfg.only_positive_rewards:
+            total = total.clamp(min=0.0)
+        return total

@@ -1,0 +1,42 @@
+"""The MuJoCo scene: the Go1 MJCF plus the ground, compiled to an ``mujoco.MjModel``.
+
+The flat ground is a plane named ``floor`` (contype 1, conaffinity 0: it collides with the robot's geoms only).
+Later terrains replace the plane by a heightfield of the same name, so sensors and contact logic stay the same.
+"""
+
+from __future__ import annotations
+
+import mujoco
+
+from ftnet import go1
+
+FLOOR_FRICTION = 0.5
+"""Ground friction; MuJoCo takes the larger of the two geoms' frictions, so the feet's 1.0 applies on the feet."""
+
+
+def load_go1_spec() -> mujoco.MjSpec:
+    """The robot alone, as an editable spec."""
+    return mujoco.MjSpec.from_file(str(go1.MJCF_PATH))
+
+
+def add_flat_floor(spec: mujoco.MjSpec) -> None:
+    """Add an infinite ground plane named ``floor`` and a light."""
+    spec.worldbody.add_light(pos=[0.0, 0.0, 3.0], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
+    spec.worldbody.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0.0, 0.0, 0.05],
+        contype=1,
+        conaffinity=0,
+        condim=3,
+        friction=[FLOOR_FRICTION, 0.005, 0.0001],
+        rgba=[0.55, 0.6, 0.55, 1.0],
+    )
+
+
+def build_flat_scene() -> mujoco.MjModel:
+    """The Go1 on flat ground, with a ``home`` keyframe at the default standing pose."""
+    spec = load_go1_spec()
+    add_flat_floor(spec)
+    spec.add_key(name="home", qpos=[0.0, 0.0, go1.INIT_BASE_HEIGHT, 1.0, 0.0, 0.0, 0.0, *go1.DEFAULT_JOINT_POS])
+    return spec.compile()

@@ -1,0 +1,138 @@
+"""mujoco_warp backend: ``num_envs`` worlds in one Data, the decimated physics step as one captured graph, and
+zero-copy torch views of the warp arrays.
+
+Rules this module keeps (see ``shared/notes/stack-notes.md``):
+
+* a captured graph keeps the buffers it saw, so state is only ever written *in place* through the torch views
+  (``view.copy_(...)``), never by rebinding a warp array;
+* on CUDA, warp runs on its own stream; torch's current stream and warp's stream are ordered with GPU-side
+  events (``wait_stream``), never with a host synchronisation.
+"""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import torch
+import warp as wp
+
+import mujoco_warp as mjw
+
+wp.config.log_level = wp.LOG_WARNING
+
+
+def warp_device(device: str | torch.device) -> str:
+    """The warp device string for a torch device ("cuda:0" or "cpu")."""
+    dev = torch.device(device)
+    if dev.type == "cuda":
+        return f"cuda:{dev.index if dev.index is not None else torch.cuda.current_device()}"
+    if dev.type == "cpu":
+        return "cpu"
+    raise ValueError(f"unsupported device {device!r}: use 'cpu' or 'cuda[:N]'")
+
+
+class Simulator:
+    """``num_envs`` copies of one MuJoCo model, stepped together by mujoco_warp.
+
+    Attributes (torch views sharing memory with mujoco_warp's Data, shape (num_envs, ...)):
+        qpos (N, nq), qvel (N, nv), qacc_warmstart (N, nv), ctrl (N, nu), actuator_force (N, nu),
+        sensordata (N, nsensordata), xpos (N, nbody, 3), xipos (N, nbody, 3), overflow (N,).
+    """
+
+    def __init__(
+        self,
+        mjm: mujoco.MjModel,
+        num_envs: int,
+        device: str | torch.device,
+        *,
+        decimation: int,
+        nconmax: int,
+        njmax: int,
+        use_graph: bool = True,
+        batch_sizes: dict[str, int] | None = None,
+    ) -> None:
+        self.mjm = mjm
+        self.num_envs = int(num_envs)
+        self.device = torch.device(device)
+        self.wp_device = warp_device(self.device)
+        self.decimation = int(decimation)
+        self.nconmax = int(nconmax)
+        self.njmax = int(njmax)
+        wp.init()
+        with wp.ScopedDevice(self.wp_device):
+            self.m = mjw.put_model(mjm, batch_sizes=batch_sizes)
+            self.d = mjw.make_data(mjm, nworld=self.num_envs, nconmax=self.nconmax, njmax=self.njmax)
+        d = self.d
+        self.qpos = wp.to_torch(d.qpos)
+        self.qvel = wp.to_torch(d.qvel)
+        self.qacc_warmstart = wp.to_torch(d.qacc_warmstart)
+        self.ctrl = wp.to_torch(d.ctrl)
+        self.actuator_force = wp.to_torch(d.actuator_force)
+        self.sensordata = wp.to_torch(d.sensordata)
+        self.xpos = wp.to_torch(d.xpos)
+        self.xipos = wp.to_torch(d.xipos)
+        self.overflow = wp.to_torch(d.overflow)
+        self.time = wp.to_torch(d.time)
+
+        self._cuda = self.device.type == "cuda"
+        if self._cuda:
+            self._wp_stream = wp.get_stream(self.wp_device)
+            self._wp_stream_torch = torch.cuda.ExternalStream(self._wp_stream.cuda_stream, device=self.device)
+        self.use_graph = use_graph
+        self._graph = None
+        self.compile_time_s = 0.0
+
+    # ------------------------------------------------------------------------------------------------------------
+    def _substeps(self) -> None:
+        for _ in range(self.decimation):
+            mjw.step(self.m, self.d)
+
+    def forward(self) -> None:
+        """Recompute derived quantities (kinematics, contacts, sensors) of the current state."""
+        self._run(lambda: mjw.forward(self.m, self.d))
+
+    def step(self) -> None:
+        """Advance every world by ``decimation`` physics steps (one policy step)."""
+        if self._graph is None and self.use_graph:
+            self.compile()
+        if self._graph is not None:
+            self._run(lambda: wp.capture_launch(self._graph))
+        else:
+            self._run(self._substeps)
+
+    def _run(self, fn) -> None:
+        if self._cuda:
+            # warp's stream waits for what torch queued (e.g. ctrl writes), torch waits for the physics.
+            self._wp_stream_torch.wait_stream(torch.cuda.current_stream(self.device))
+            with wp.ScopedDevice(self.wp_device):
+                fn()
+            torch.cuda.current_stream(self.device).wait_stream(self._wp_stream_torch)
+        else:
+            with wp.ScopedDevice(self.wp_device):
+                fn()
+
+    def compile(self) -> None:
+        """Compile the kernels (one eager step on a copy of the state) and capture the decimated step."""
+        t0 = time.perf_counter()
+        saved = [t.clone() for t in (self.qpos, self.qvel, self.qacc_warmstart, self.ctrl, self.time)]
+        self._run(self._substeps)  # loads every module the graph needs
+        for dst, src in zip((self.qpos, self.qvel, self.qacc_warmstart, self.ctrl, self.time), saved):
+            dst.copy_(src)
+        if self._cuda:
+            self._wp_stream_torch.wait_stream(torch.cuda.current_stream(self.device))
+        with wp.ScopedDevice(self.wp_device):
+            with wp.ScopedCapture() as cap:
+                self._substeps()
+        self._graph = cap.graph
+        if self._cuda:
+            torch.cuda.synchronize(self.device)
+        self.compile_time_s = time.perf_counter() - t0
+
+    def world_data(self, world: int = 0) -> mujoco.MjData:
+        """A host ``MjData`` holding one world's current state (for rendering and checks; synchronises)."""
+        if self._cuda:
+            torch.cuda.synchronize(self.device)
+        mjd = mujoco.MjData(self.mjm)
+        mjw.get_data_into(mjd, self.mjm, self.d, world_id=world)
+        return mjd

@@ -1,0 +1,34 @@
+"""Shared fixtures: one compiled Go1 model per test session, a few worlds, warp's CPU device."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
+
+import pytest
+import torch
+
+torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="session")
+def flat_task():
+    from ftnet.registry import load_task
+
+    return load_task("go1_flat")
+
+
+def make_env(task, num_envs: int = 4, **obs_overrides):
+    from ftnet.env import Go1Env
+
+    obs = dataclasses.replace(task.env.observations, **obs_overrides)
+    cfg = dataclasses.replace(task.env, num_envs=num_envs, observations=obs)
+    return Go1Env(cfg, "cpu")
+
+
+@pytest.fixture(scope="session")
+def env(flat_task):
+    """A 4-world go1_flat env without observation noise (tests reset it as they need)."""
+    return make_env(flat_task, num_envs=4, add_noise=False)

@@ -1,0 +1,77 @@
+"""train.py and play.py end to end on the CPU: a 2-iteration run, its checkpoint, and play loading it."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import play  # noqa: E402
+import train  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    logdir = tmp_path_factory.mktemp("logs")
+    d = train.main(["--task", "go1_flat", "--num_envs", "4", "--max_iterations", "2", "--device", "cpu",
+                    "--logdir", str(logdir), "--run_name", "ci"])
+    return d
+
+
+def test_train_writes_checkpoint_events_and_config(run_dir):
+    assert run_dir.name.endswith("_ci")
+    ckpt = torch.load(run_dir / "model_1.pt", weights_only=False)
+    assert ckpt["iter"] == 1 and "actor_state_dict" in ckpt and "optimizer_state_dict" in ckpt
+    assert list(run_dir.glob("events.out.tfevents.*"))
+    cfg = json.loads((run_dir / "config.json").read_text())
+    assert cfg["task"] == "go1_flat" and cfg["env"]["num_envs"] == 4
+    assert cfg["env"]["rewards"]["weights"]["feet_air_time"] == 0.6
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["env_steps"] == 2 * 24 * 4
+
+
+def test_play_loads_the_run_and_writes_json(run_dir, tmp_path):
+    out = tmp_path / "play.json"
+    summary = play.main(["--task", "go1_flat", "--logdir", str(run_dir.parents[1]), "--load_run", run_dir.name,
+                         "--steps", "5", "--cmd", "0.35,0,0", "--json", str(out), "--device", "cpu"])
+    assert summary["steps"] == 5
+    data = json.loads(out.read_text())
+    assert data["dt"] == pytest.approx(0.02) and len(data["joint_names"]) == 12
+    rec = data["records"][0]
+    for key, n in [("cmd", 3), ("base_lin_vel", 3), ("base_ang_vel", 3), ("base_pos", 3), ("projected_gravity", 3),
+                   ("contacts", 4), ("joint_pos", 12), ("joint_vel", 12), ("joint_torque", 12), ("actions", 12)]:
+        assert len(rec[key]) == n, key
+    assert rec["cmd"] == pytest.approx([0.35, 0.0, 0.0])
+    assert len(data["records"]) == 5
+
+
+def test_resume_continues_after_the_saved_iteration(run_dir):
+    d = train.main(["--task", "go1_flat", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu",
+                    "--logdir", str(run_dir.parents[1]), "--resume", "--load_run", run_dir.name, "--run_name", "r"])
+    assert (d / "model_2.pt").is_file()
+
+
+def _run(*args):
+    return subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True, timeout=120)
+
+
+def test_unknown_task_exits_2_and_lists_tasks():
+    r = _run("train.py", "--task", "no_such_task")
+    assert r.returncode == 2
+    assert "no_such_task" in r.stderr and "go1_flat" in r.stderr
+
+
+def test_bad_arguments_exit_2(tmp_path):
+    r = _run("train.py", "--num_envs", "0", "--device", "cpu", "--logdir", str(tmp_path))
+    assert r.returncode == 2 and "num_envs" in r.stderr
+    r = _run("play.py", "--logdir", str(tmp_path), "--load_run", "missing", "--device", "cpu")
+    assert r.returncode == 2 and "not found" in r.stderr
+    r = _run("play.py", "--cmd", "1,2", "--device", "cpu")
+    assert r.returncode == 2

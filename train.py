@@ -1,0 +1,108 @@
+"""Train a task with rsl-rl PPO on mujoco_warp.
+
+    python train.py --task go1_flat                      # GPU: 4096 worlds; CPU: 16 worlds (printed note)
+    python train.py --task go1_flat --resume --load_run latest
+
+Writes <logdir>/<experiment>/<timestamp>_<run_name>/: model_<it>.pt, TensorBoard events, config.json (the full
+resolved config) and summary.json (steps/s, wall time, final mean reward).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import statistics
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "src"))
+
+from ftnet import cli  # noqa: E402  (sets GIT_PYTHON_REFRESH before rsl_rl is imported)
+from ftnet.config import to_dict  # noqa: E402
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    cli.add_common_args(p)
+    p.add_argument("--max_iterations", type=int, default=None, help="PPO iterations (default: the task's)")
+    p.add_argument("--run_name", default="", help="suffix of the run directory name")
+    p.add_argument("--resume", action="store_true", help="continue from --load_run / --checkpoint")
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> Path:
+    args = parse_args(argv)
+    task = cli.resolve_task(args.task)
+    device = cli.resolve_device(args.device)
+    num_envs = cli.resolve_num_envs(args.num_envs, task, device)
+    if args.max_iterations is not None and args.max_iterations < 1:
+        cli.fail(f"--max_iterations must be at least 1, got {args.max_iterations}")
+    seed = task.env.seed if args.seed is None else args.seed
+    exp_dir = cli.experiment_dir(args.logdir, task)
+    resume_path = cli.resolve_checkpoint(cli.resolve_run(args.load_run, exp_dir), args.checkpoint) if args.resume else None
+
+    import torch
+    from rsl_rl.runners import OnPolicyRunner
+
+    from ftnet.env import Go1Env
+
+    cli.setup_torch(device)
+    torch.manual_seed(seed)
+    env_cfg = dataclasses.replace(task.env, num_envs=num_envs, seed=seed)
+    train_cfg = task.train
+    if args.max_iterations is not None:
+        train_cfg = dataclasses.replace(train_cfg, max_iterations=args.max_iterations)
+    rsl_cfg = train_cfg.to_rsl_rl()
+
+    stamp = datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+    log_dir = exp_dir / (f"{stamp}_{args.run_name}" if args.run_name else stamp)
+    log_dir.mkdir(parents=True, exist_ok=True)
+    with open(log_dir / "config.json", "w") as f:
+        json.dump(
+            {"task": task.name, "device": device, "env": to_dict(env_cfg), "train": to_dict(train_cfg),
+             "rsl_rl": rsl_cfg, "resumed_from": str(resume_path) if resume_path else None},
+            f, indent=2,
+        )
+
+    t_start = time.perf_counter()
+    env = Go1Env(env_cfg, device)
+    print(f"[ftnet] {task.name}: {num_envs} worlds on {device}; physics graph ready in {env.sim.compile_time_s:.1f} s")
+    runner = OnPolicyRunner(env, rsl_cfg, log_dir=str(log_dir), device=device)
+    runner.logger.git_status_repos = []
+    if resume_path is not None:
+        runner.load(str(resume_path), map_location=device)
+        runner.current_learning_iteration += 1  # continue after the saved iteration, not repeat it
+        print(f"[ftnet] resumed from {resume_path} at iteration {runner.current_learning_iteration}")
+    t_learn = time.perf_counter()
+    runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
+    t_end = time.perf_counter()
+
+    steps = train_cfg.max_iterations * train_cfg.num_steps_per_env * num_envs
+    rewards = list(runner.logger.rewbuffer)
+    lengths = list(runner.logger.lenbuffer)
+    summary = {
+        "task": task.name,
+        "device": device,
+        "card": torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu",
+        "num_envs": num_envs,
+        "iterations": train_cfg.max_iterations,
+        "env_steps": steps,
+        "wall_time_s": t_end - t_start,
+        "learn_time_s": t_end - t_learn,
+        "steps_per_s": steps / (t_end - t_learn),
+        "final_mean_reward": statistics.mean(rewards) if rewards else None,
+        "final_mean_episode_length": statistics.mean(lengths) if lengths else None,
+        "date": datetime.now().strftime("%Y-%m-%d"),
+    }
+    with open(log_dir / "summary.json", "w") as f:
+        json.dump(summary, f, indent=2)
+    print(f"[ftnet] done: {json.dumps(summary)}")
+    print(f"[ftnet] run directory: {log_dir}")
+    return log_dir
+
+
+if __name__ == "__main__":
+    main()
