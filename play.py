@@ -2,6 +2,7 @@
 
     python play.py --task go1_flat                                   # latest run, last checkpoint
     python play.py --task go1_flat --load_run <run> --cmd 0.5,0,0 --steps 500 --json out.json --video out.mp4
+    python play.py --task go1_ft --cmd 0.35,0,0 --steps 1000 --fault FR_calf=0.0@10
 
 Observation noise is off. ``--json`` writes one record per policy step for world 0 (torques as applied by the
 simulator); ``--video`` renders world 0 offscreen with MuJoCo's Renderer (needs an OpenGL backend: MUJOCO_GL=egl or
@@ -20,6 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / "src"))
 
 from ftnet import cli  # noqa: E402
 from ftnet import go1  # noqa: E402
+from ftnet.faults import parse_fault_spec  # noqa: E402
 
 
 def parse_cmd(text: str) -> tuple[float, float, float]:
@@ -40,6 +42,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--json", default=None, help="write world 0's trajectory to this JSON file")
     p.add_argument("--video", default=None, help="render world 0 to this MP4 file")
     p.add_argument("--settle_s", type=float, default=2.0, help="seconds excluded from the tracking error at the start")
+    p.add_argument("--fault", action="append", default=[], metavar="JOINT=ALPHA[@SECONDS]",
+                   help="motor fault, e.g. FR_calf=0.0@2.5 (alpha 0 from t = 2.5 s); repeatable; "
+                        "FR_calf=0.2 acts from t = 0")
     return p.parse_args(argv)
 
 
@@ -72,6 +77,12 @@ def main(argv: list[str] | None = None) -> dict:
     if args.steps < 1:
         cli.fail(f"--steps must be at least 1, got {args.steps}")
     cmd = parse_cmd(args.cmd) if args.cmd else None
+    faults = []
+    for text in args.fault:
+        try:
+            faults.append(parse_fault_spec(text))
+        except ValueError as e:
+            cli.fail(f"--fault: {e}")
     ckpt = cli.resolve_checkpoint(cli.resolve_run(args.load_run, cli.experiment_dir(args.logdir, task)), args.checkpoint)
 
     import torch
@@ -84,6 +95,8 @@ def main(argv: list[str] | None = None) -> dict:
     env_cfg = dataclasses.replace(task.env, num_envs=num_envs, observations=obs_cfg)
     if args.seed is not None:
         env_cfg = dataclasses.replace(env_cfg, seed=args.seed)
+    if faults:  # scripted faults only: no random ones, healthy motors at strength 1
+        env_cfg = dataclasses.replace(env_cfg, faults=dataclasses.replace(env_cfg.faults, enabled=True))
     env = Go1Env(env_cfg, device)
     runner = OnPolicyRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device)
     runner.load(str(ckpt), map_location=device)
@@ -91,6 +104,10 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"[ftnet] playing {ckpt} on {device} ({num_envs} world(s), {args.steps} steps)")
     if cmd is not None:
         env.set_commands(cmd)
+    if faults:
+        env.set_faults(faults)
+    elif env.faults is not None:
+        env.set_faults([])  # play without --fault on a fault task: healthy robot
 
     video = _open_video(args.video, env.mjm, 1.0 / env.dt) if args.video else None
     records, fell, vx_err = [], False, []
@@ -115,6 +132,7 @@ def main(argv: list[str] | None = None) -> dict:
                 "joint_vel": env.dof_vel[0].tolist(),
                 "joint_torque": env.joint_torque[0].tolist(),
                 "actions": env.actions[0].tolist(),
+                "alpha": env.motor_strength[0].tolist(),
                 "terminated": terminated,
             }
             records.append(rec)
@@ -132,6 +150,7 @@ def main(argv: list[str] | None = None) -> dict:
         "checkpoint": str(ckpt),
         "steps": args.steps,
         "cmd": list(cmd) if cmd else None,
+        "faults": [f"{go1.JOINT_NAMES[f.joint]}={f.alpha}@{f.onset_s}" for f in faults],
         "mean_abs_vx_error": sum(vx_err) / len(vx_err) if vx_err else None,
         "mean_vx": sum(r["base_lin_vel"][0] for r in records[settle_steps:]) / max(1, len(records[settle_steps:])),
         "fell": fell,

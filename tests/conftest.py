@@ -32,3 +32,24 @@ def make_env(task, num_envs: int = 4, **obs_overrides):
 def env(flat_task):
     """A 4-world go1_flat env without observation noise (tests reset it as they need)."""
     return make_env(flat_task, num_envs=4, add_noise=False)
+
+
+@pytest.fixture(scope="session")
+def ft_task():
+    from ftnet.registry import load_task
+
+    return load_task("go1_ft")
+
+
+@pytest.fixture(scope="session")
+def ft_flat_env(ft_task):
+    """go1_ft's faults and randomisation on flat ground, 2 worlds, no observation noise."""
+    from ftnet.env import Go1Env
+
+    cfg = dataclasses.replace(
+        ft_task.env,
+        num_envs=2,
+        terrain=dataclasses.replace(ft_task.env.terrain, kind="flat"),
+        observations=dataclasses.replace(ft_task.env.observations, add_noise=False),
+    )
+    return Go1Env(cfg, "cpu")

@@ -13,6 +13,9 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 from ftnet import go1
+from ftnet.faults import FaultCfg
+from ftnet.randomization import DomainRandCfg
+from ftnet.terrain import TerrainCfg
 
 
 def _frozen_map(d: Mapping[str, float]) -> Mapping[str, float]:
@@ -91,6 +94,9 @@ class ObservationsCfg:
     dof_vel_noise: float = 1.5
     clip: float = 100.0
     """Observations are clipped to [-clip, clip]."""
+    privileged: bool = False
+    """Add the ``"privileged"`` group mu (211 values: motor strengths 12, rigid-body properties 12, height map
+    187; Sec. III-A) and append it to the critic group."""
 
 
 TABLE_I_WEIGHTS = _frozen_map(
@@ -133,8 +139,11 @@ class TerminationCfg:
 
     episode_length_s: float = 24.0
     """Episode length (paper Sec. IV: 24 s); reaching it is a time-out (bootstrapped), not a failure."""
+    body_contact: bool = True
+    """Terminate when the trunk, head or a thigh touches the ground (off where falling and recovering is
+    part of the task, as in go1_ft)."""
     body_contact_force: float = 1.0
-    """Trunk, head or a thigh touching the ground with more than this normal force (N) terminates."""
+    """Normal force (N) above which a trunk, head or thigh touch counts as a contact."""
     max_tilt: float = 1.0
     """Terminate when the trunk tilts more than this from upright (rad)."""
 
@@ -157,6 +166,9 @@ class EnvCfg:
     observations: ObservationsCfg = field(default_factory=ObservationsCfg)
     rewards: RewardsCfg = field(default_factory=RewardsCfg)
     termination: TerminationCfg = field(default_factory=TerminationCfg)
+    terrain: TerrainCfg = field(default_factory=TerrainCfg)
+    faults: FaultCfg = field(default_factory=FaultCfg)
+    domain_rand: DomainRandCfg = field(default_factory=DomainRandCfg)
 
     @property
     def policy_dt(self) -> float:
@@ -194,6 +206,8 @@ class TrainCfg:
     critic_hidden_dims: tuple[int, ...] = (512, 256, 128)
     activation: str = "elu"
     init_noise_std: float = 1.0
+    critic_obs_groups: tuple[str, ...] = ("critic",)
+    """Observation groups the critic sees (go1_ft adds "privileged", mu)."""
     obs_normalization: bool = False
     """Empirical observation normalisation in rsl-rl (off: o_t is already scaled)."""
     ppo: PPOCfg = field(default_factory=PPOCfg)
@@ -203,7 +217,7 @@ class TrainCfg:
         return {
             "num_steps_per_env": self.num_steps_per_env,
             "save_interval": self.save_interval,
-            "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+            "obs_groups": {"actor": ["policy"], "critic": list(self.critic_obs_groups)},
             "algorithm": {"class_name": "PPO", **dataclasses.asdict(self.ppo)},
             "actor": {
                 "class_name": "MLPModel",

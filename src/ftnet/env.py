@@ -23,14 +23,19 @@ from rsl_rl.env import VecEnv
 
 from ftnet import go1, observations
 from ftnet.config import EnvCfg
-from ftnet.math import quat_rotate_inverse, yaw_quat
+from ftnet.faults import FaultSpec, MotorFaults
+from ftnet.math import quat_rotate_inverse, quat_yaw, yaw_quat
+from ftnet.randomization import BATCHED_FIELDS, RigidBodyRandomizer
 from ftnet.rewards import RewardManager
-from ftnet.scene import build_flat_scene
+from ftnet.scene import build_scene
 from ftnet.sim import Simulator
+from ftnet.terrain import Terrain, height_map, height_map_points, heights_around
 
 
 class Go1Env(VecEnv):
-    """Go1 velocity tracking (legged_gym-style) on mujoco_warp."""
+    """Go1 velocity tracking (legged_gym-style) on mujoco_warp, with optional motor faults, terrain and mu."""
+
+    TERMINATION_CAUSES = ("time_out", "out_of_terrain", "body_contact", "tilt")
 
     def __init__(self, cfg: EnvCfg, device: str | torch.device = "cpu") -> None:
         if cfg.num_envs < 1:
@@ -46,7 +51,13 @@ class Go1Env(VecEnv):
         self.generator = torch.Generator(device=self.device)
         self.generator.manual_seed(cfg.seed)
 
-        self.mjm = build_flat_scene()
+        self.terrain = Terrain(cfg.terrain, self.device)
+        self.mjm = build_scene(self.terrain)
+        batch = {}
+        if cfg.faults.enabled:
+            batch.update({f: self.num_envs for f in MotorFaults.BATCHED_FIELDS})
+        if cfg.domain_rand.enabled:
+            batch.update({f: self.num_envs for f in BATCHED_FIELDS})
         self.sim = Simulator(
             self.mjm,
             self.num_envs,
@@ -55,17 +66,25 @@ class Go1Env(VecEnv):
             nconmax=cfg.sim.nconmax,
             njmax=cfg.sim.njmax,
             use_graph=cfg.sim.use_graph,
+            batch_sizes=batch or None,
         )
         if abs(self.mjm.opt.timestep - cfg.sim.dt) > 1e-12:
             raise ValueError(f"MJCF timestep {self.mjm.opt.timestep} differs from SimCfg.dt {cfg.sim.dt}")
         self.reward_manager = RewardManager(cfg.rewards, self.dt, self.num_envs, self.device)
+        self.faults = (
+            MotorFaults(cfg.faults, self.sim, self.max_episode_length, self.dt, self.generator)
+            if cfg.faults.enabled else None
+        )
+        self.rigid_body = RigidBodyRandomizer(cfg.domain_rand, self.sim, self.generator)
+        self._height_points = height_map_points(self.device)
         self._init_buffers()
         self._ep_reward_means = torch.zeros(len(self.reward_manager.names), device=self.device)
-        self._ep_termination_means = torch.zeros(3, device=self.device)
+        self._ep_termination_means = torch.zeros(len(self.TERMINATION_CAUSES), device=self.device)
         self.extras: dict = {"log": {}}
 
         all_worlds = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
         self.reset(all_worlds)
+        self._apply_faults()
         if cfg.sim.use_graph:
             self.sim.compile()
         self._compute_observations()
@@ -87,6 +106,10 @@ class Go1Env(VecEnv):
         self.command_scale = torch.tensor([oc.lin_vel_scale, oc.lin_vel_scale, oc.ang_vel_scale], **f32)
         self.front_joints = torch.tensor(go1.FRONT_JOINTS, device=dev)
         self.rear_joints = torch.tensor(go1.REAR_JOINTS, device=dev)
+        self._unit_strength = torch.ones(n, go1.NUM_JOINTS, **f32)
+        # trunk footprint used to find the ground height at spawn
+        fx, fy = torch.meshgrid(torch.linspace(-0.3, 0.3, 5), torch.linspace(-0.2, 0.2, 5), indexing="ij")
+        self._spawn_points = torch.stack([fx.reshape(-1), fy.reshape(-1)], dim=-1).to(dev)
 
         self.actions = torch.zeros(n, self.num_actions, **f32)
         self.last_actions = torch.zeros_like(self.actions)
@@ -117,7 +140,7 @@ class Go1Env(VecEnv):
         self.base_lin_vel = quat_rotate_inverse(self.base_quat, qvel[:, 0:3])
         self.base_ang_vel = qvel[:, 3:6].clone()  # free-joint angular velocity is already in the base frame
         self.projected_gravity = quat_rotate_inverse(self.base_quat, self._gravity_dir)
-        self.base_height = self.base_pos[:, 2].clone()
+        self.base_height = self.base_pos[:, 2] - self.terrain.height_at(self.base_pos[:, :2])
         sensors = self.sim.sensordata
         self.foot_force = sensors[:, self._foot_sensor_idx]
         self.foot_contact = self.foot_force > self.cfg.observations.contact_threshold
@@ -151,6 +174,7 @@ class Go1Env(VecEnv):
         self._log_finished_episodes(dones)
         self.reset(dones)
         self._resample_commands(self.episode_length_buf % self._resample_steps == 0)
+        self._apply_faults()
         self._compute_observations()
         self.last_actions = self.actions.clone()
         self.last_dof_vel = self.dof_vel.clone()
@@ -160,8 +184,11 @@ class Go1Env(VecEnv):
     def _check_termination(self) -> None:
         tilt_limit = -math.cos(self.cfg.termination.max_tilt)
         self.tilted = self.projected_gravity[:, 2] > tilt_limit
-        self.terminated = self.body_contact | self.tilted
-        self.time_outs = (self.episode_length_buf >= self.max_episode_length) & ~self.terminated
+        self.terminated = self.tilted | (self.body_contact & self.cfg.termination.body_contact)
+        self.out_of_terrain = ~self.terrain.inside(self.base_pos[:, :2])
+        # reaching the episode length or the terrain's border truncates the episode (bootstrapped, not a failure)
+        ended = (self.episode_length_buf >= self.max_episode_length) | self.out_of_terrain
+        self.time_outs = ended & ~self.terminated
 
     def _log_finished_episodes(self, dones: torch.Tensor) -> None:
         """Per-term episode reward sums (mean over the episodes that ended this step, per second of the maximum
@@ -172,10 +199,13 @@ class Go1Env(VecEnv):
         w = dones.float().unsqueeze(1) / n.clamp(min=1)
         rew_means = (self.reward_manager.episode_sums * w).sum(dim=0) / self.max_episode_length_s
         self._ep_reward_means = torch.where(any_done, rew_means, self._ep_reward_means)
-        causes = torch.stack([self.time_outs, self.body_contact & dones, self.tilted & dones], dim=1).float()
+        timed = self.time_outs & ~self.out_of_terrain
+        causes = torch.stack(
+            [timed, self.out_of_terrain & self.time_outs, self.body_contact & dones, self.tilted & dones], dim=1
+        ).float()
         self._ep_termination_means = torch.where(any_done, (causes * w).sum(dim=0), self._ep_termination_means)
         log = {f"Episode_Reward/{k}": self._ep_reward_means[i] for i, k in enumerate(self.reward_manager.names)}
-        for i, k in enumerate(("time_out", "body_contact", "tilt")):
+        for i, k in enumerate(self.TERMINATION_CAUSES):
             log[f"Episode_Termination/{k}"] = self._ep_termination_means[i]
         log["Sim/overflow_worlds"] = (self.sim.overflow != 0).sum().float()
         self.extras["log"] = log
@@ -189,8 +219,11 @@ class Go1Env(VecEnv):
         n, ic = self.num_envs, self.cfg.init
         m1 = mask.unsqueeze(1)
         yaw = self._uniform((n,), -ic.yaw_range, ic.yaw_range)
-        pos = torch.zeros(n, 3, device=self.device)
-        pos[:, 2] = ic.base_height
+        ex, ey = self.terrain.spawn_extent()
+        xy = torch.stack([self._uniform((n,), -ex, ex), self._uniform((n,), -ey, ey)], dim=1)
+        # spawn above the highest ground under the trunk's footprint
+        ground = heights_around(self.terrain, xy, yaw, self._spawn_points).amax(dim=1)
+        pos = torch.cat([xy, (ground + ic.base_height).unsqueeze(1)], dim=1)
         q = self.default_dof_pos + self._uniform((n, go1.NUM_JOINTS), -ic.joint_pos_noise, ic.joint_pos_noise)
         q = torch.clamp(q, self.dof_lower, self.dof_upper)
         new_qpos = torch.cat([pos, yaw_quat(yaw), q], dim=1)
@@ -215,6 +248,9 @@ class Go1Env(VecEnv):
         self.last_foot_contact = self.last_foot_contact & ~m1
         self.episode_length_buf = torch.where(mask, 0, self.episode_length_buf)
         self.reward_manager.episode_sums *= ~m1
+        if self.faults is not None:
+            self.faults.resample(mask)
+        self.rigid_body.resample(mask)
         self._refresh_state()
         # contact sensors of a reset world describe its old state until the next physics step: clear them
         self.foot_force = torch.where(m1, 0.0, self.foot_force)
@@ -241,6 +277,24 @@ class Go1Env(VecEnv):
         self.commands = torch.as_tensor(cmd, device=self.device, dtype=torch.float32).expand(self.num_envs, 3).clone()
         self._resample_steps = 1 << 62
 
+    def set_faults(self, specs: list[FaultSpec]) -> None:
+        """Script the motor faults of every world (play and evaluation); resets then keep them."""
+        if self.faults is None:
+            raise ValueError("this env was built without motor faults (EnvCfg.faults.enabled=False)")
+        self.faults.set_scripted(specs)
+        self._apply_faults()
+        self._compute_observations()
+
+    @property
+    def motor_strength(self) -> torch.Tensor:
+        """Motor strengths in force (num_envs, 12): alpha at a failed joint, 1 without faults."""
+        return self.faults.strength if self.faults is not None else self._unit_strength
+
+    def _apply_faults(self) -> None:
+        """Strengths for the next physics step (they depend on the episode time: a fault has an onset)."""
+        if self.faults is not None:
+            self.faults.apply(self.episode_length_buf)
+
     def _compute_observations(self) -> None:
         o_t = observations.policy_obs(self)
         critic = observations.critic_obs(self, o_t)
@@ -248,8 +302,9 @@ class Go1Env(VecEnv):
         if self.cfg.observations.add_noise:
             noise = (2.0 * torch.rand(o_t.shape, device=self.device, generator=self.generator) - 1.0)
             o_t = o_t + noise * self._noise_scale
-        self._obs = TensorDict(
-            {"policy": torch.clamp(o_t, -clip, clip), "critic": torch.clamp(critic, -clip, clip)},
-            batch_size=[self.num_envs],
-            device=self.device,
-        )
+        groups = {"policy": torch.clamp(o_t, -clip, clip), "critic": torch.clamp(critic, -clip, clip)}
+        if self.cfg.observations.privileged:
+            yaw = quat_yaw(self.base_quat)
+            self.height_map = height_map(self.terrain, self.base_pos, yaw, self._height_points)
+            groups["privileged"] = observations.privileged_obs(self)
+        self._obs = TensorDict(groups, batch_size=[self.num_envs], device=self.device)

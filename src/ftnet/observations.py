@@ -17,6 +17,10 @@ slice       size   quantity                                                   sc
 
 ``"critic"`` (privileged, noise free): o_t, then base linear velocity (base frame, x2.0), foot normal contact
 forces (x0.01, N) and the trunk height above the ground (m): 49 + 3 + 4 + 1 = 57 values.
+
+``"privileged"`` (when ``ObservationsCfg.privileged``): mu of Sec. III-A, 211 values: motor strengths in force
+(12, alpha at a failed joint), rigid-body properties (12, :mod:`ftnet.randomization`), height map (187 heights
+relative to the base, m, :mod:`ftnet.terrain`).
 """
 
 from __future__ import annotations
@@ -32,6 +36,8 @@ if TYPE_CHECKING:
 
 POLICY_DIM = 49
 CRITIC_DIM = POLICY_DIM + 3 + 4 + 1
+PRIVILEGED_DIM = 12 + 12 + 187
+PRIVILEGED_SLICES = {"motor_strength": slice(0, 12), "rigid_body": slice(12, 24), "height_map": slice(24, 211)}
 POLICY_SLICES = {
     "base_ang_vel": slice(0, 3),
     "projected_gravity": slice(3, 6),
@@ -73,6 +79,11 @@ def critic_obs(env: Go1Env, o_t: torch.Tensor) -> torch.Tensor:
         ],
         dim=-1,
     )
+
+
+def privileged_obs(env: Go1Env) -> torch.Tensor:
+    """mu (num_envs, 211)."""
+    return torch.cat([env.motor_strength, env.rigid_body.params, env.height_map], dim=-1)
 
 
 def noise_scale_vector(cfg: ObservationsCfg, device: torch.device) -> torch.Tensor:

@@ -1,7 +1,7 @@
 """The MuJoCo scene: the Go1 MJCF plus the ground, compiled to an ``mujoco.MjModel``.
 
-The flat ground is a plane named ``floor`` (contype 1, conaffinity 0: it collides with the robot's geoms only).
-Later terrains replace the plane by a heightfield of the same name, so sensors and contact logic stay the same.
+The ground is a geom named ``floor`` (contype 1, conaffinity 0: it collides with the robot's geoms only): a plane,
+or a heightfield from :mod:`ftnet.terrain`, so sensors and contact logic are the same on every terrain.
 """
 
 from __future__ import annotations
@@ -9,6 +9,7 @@ from __future__ import annotations
 import mujoco
 
 from ftnet import go1
+from ftnet.terrain import Terrain
 
 FLOOR_FRICTION = 0.5
 """Ground friction; MuJoCo takes the larger of the two geoms' frictions, so the feet's 1.0 applies on the feet."""
@@ -19,13 +20,11 @@ def load_go1_spec() -> mujoco.MjSpec:
     return mujoco.MjSpec.from_file(str(go1.MJCF_PATH))
 
 
-def add_flat_floor(spec: mujoco.MjSpec) -> None:
-    """Add an infinite ground plane named ``floor`` and a light."""
+def add_ground(spec: mujoco.MjSpec, terrain: Terrain) -> None:
+    """Add the ground geom ``floor`` of ``terrain`` and a light."""
     spec.worldbody.add_light(pos=[0.0, 0.0, 3.0], dir=[0.0, 0.0, -1.0], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
-    spec.worldbody.add_geom(
-        name="floor",
-        type=mujoco.mjtGeom.mjGEOM_PLANE,
-        size=[0.0, 0.0, 0.05],
+    terrain.add_to_spec(
+        spec,
         contype=1,
         conaffinity=0,
         condim=3,
@@ -34,9 +33,9 @@ def add_flat_floor(spec: mujoco.MjSpec) -> None:
     )
 
 
-def build_flat_scene() -> mujoco.MjModel:
-    """The Go1 on flat ground, with a ``home`` keyframe at the default standing pose."""
+def build_scene(terrain: Terrain) -> mujoco.MjModel:
+    """The Go1 on ``terrain``, with a ``home`` keyframe at the default standing pose."""
     spec = load_go1_spec()
-    add_flat_floor(spec)
+    add_ground(spec, terrain)
     spec.add_key(name="home", qpos=[0.0, 0.0, go1.INIT_BASE_HEIGHT, 1.0, 0.0, 0.0, 0.0, *go1.DEFAULT_JOINT_POS])
     return spec.compile()

@@ -1,0 +1,25 @@
+"""go1_ft: FT-Net training (paper Sec. III-IV): motor faults at any moment (Eq. 7-9), undulating terrain in
+[-5, 5] cm, rigid-body randomisation, and the privileged parameters mu for the critic (and, later, E_theta)."""
+
+from ftnet.config import EnvCfg, ObservationsCfg, SimCfg, TaskCfg, TerminationCfg, TrainCfg
+from ftnet.faults import FaultCfg
+from ftnet.randomization import DomainRandCfg
+from ftnet.terrain import TerrainCfg
+
+TASK = TaskCfg(
+    name="go1_ft",
+    description="Go1 with motor failures on undulating terrain (FT-Net environment)",
+    env=EnvCfg(
+        terrain=TerrainCfg(kind="undulating", undulation=0.05),
+        faults=FaultCfg(enabled=True),
+        domain_rand=DomainRandCfg(enabled=True),
+        observations=ObservationsCfg(privileged=True),
+        # a complete failure makes the robot collapse; it must learn to get up, so touching the ground with the
+        # trunk or a thigh does not end the episode, only tipping over does
+        termination=TerminationCfg(body_contact=False, max_tilt=1.2),
+        # the heightfield makes more contacts than a plane (measured: at most ~6 per world while flailing);
+        # overflow is logged as Sim/overflow_worlds
+        sim=SimCfg(nconmax=32, njmax=128),
+    ),
+    train=TrainCfg(experiment_name="go1_ft", max_iterations=2000, critic_obs_groups=("critic", "privileged")),
+)
