@@ -155,6 +155,13 @@ def main(argv: list[str] | None = None) -> dict:
         "mean_vx": sum(r["base_lin_vel"][0] for r in records[settle_steps:]) / max(1, len(records[settle_steps:])),
         "fell": fell,
     }
+    if faults:  # walking before the first onset, and from 2 s after it (recovery time) to the end
+        onset = min(f.onset_s for f in faults)
+        before = [r["base_lin_vel"][0] for r in records if args.settle_s <= r["t"] < onset]
+        after = [r["base_lin_vel"][0] for r in records if r["t"] >= onset + 2.0]
+        summary["mean_vx_before_fault"] = sum(before) / len(before) if before else None
+        summary["mean_vx_after_fault"] = sum(after) / len(after) if after else None
+        summary["fell_after_fault"] = any(r["terminated"] for r in records if r["t"] >= onset)
     print(f"[ftnet] play summary: {json.dumps(summary)}")
     if args.json:
         out = {"task": task.name, "dt": env.dt, "joint_names": list(go1.JOINT_NAMES), "summary": summary,

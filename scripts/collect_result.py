@@ -1,6 +1,6 @@
 """Assemble a training result JSON from a run directory and a play.py JSON.
 
-    python scripts/collect_result.py RUN_DIR PLAY_JSON OUT_JSON
+    python scripts/collect_result.py RUN_DIR PLAY_JSON OUT_JSON     (PLAY_JSON may be "-": no play)
 
 Reads RUN_DIR/summary.json (written by train.py), the TensorBoard scalars of the run (learning curve, every
 iteration) and the play summary, and writes them together with the card and date.
@@ -13,22 +13,31 @@ import sys
 from pathlib import Path
 
 
-def learning_curve(run_dir: Path, tags: tuple[str, ...]) -> dict[str, list[list[float]]]:
+CURVE_PREFIXES = ("Train/", "Episode_Monitor/", "Episode_Termination/", "Perf/total_fps",
+                  "Episode_Reward/tracking_lin_vel")
+
+
+def learning_curve(run_dir: Path) -> dict[str, list[list[float]]]:
+    """Every iteration's value of the scalars whose tags start with CURVE_PREFIXES."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     acc = EventAccumulator(str(run_dir), size_guidance={"scalars": 0})
     acc.Reload()
-    have = set(acc.Tags().get("scalars", []))
-    return {t: [[e.step, e.value] for e in acc.Scalars(t)] for t in tags if t in have}
+    tags = [t for t in acc.Tags().get("scalars", []) if t.startswith(CURVE_PREFIXES)]
+    return {t: [[e.step, round(e.value, 6)] for e in acc.Scalars(t)] for t in tags}
+
+
+def final_means(curve: dict[str, list[list[float]]], last: int = 20) -> dict[str, float]:
+    """Mean of each scalar over the last ``last`` iterations."""
+    return {t: sum(v for _, v in pts[-last:]) / len(pts[-last:]) for t, pts in curve.items() if pts}
 
 
 def main(run_dir: str, play_json: str, out_json: str) -> None:
     run = Path(run_dir)
     summary = json.loads((run / "summary.json").read_text())
-    play = json.loads(Path(play_json).read_text())["summary"]
-    curve = learning_curve(run, ("Train/mean_reward", "Train/mean_episode_length", "Perf/total_fps",
-                                 "Episode_Reward/tracking_lin_vel"))
-    out = {**summary, "play": play, "learning_curve": curve}
+    play = json.loads(Path(play_json).read_text())["summary"] if play_json != "-" else None
+    curve = learning_curve(run)
+    out = {**summary, "play": play, "final_20_iterations": final_means(curve), "learning_curve": curve}
     Path(out_json).write_text(json.dumps(out, indent=1))
     print(json.dumps({k: v for k, v in out.items() if k != "learning_curve"}, indent=1))
 

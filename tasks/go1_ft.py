@@ -1,7 +1,8 @@
 """go1_ft: FT-Net training (paper Sec. III-IV): motor faults at any moment (Eq. 7-9), undulating terrain in
-[-5, 5] cm, rigid-body randomisation, and the privileged parameters mu for the critic (and, later, E_theta)."""
+[-5, 5] cm, rigid-body randomisation, all of Table I (heuristic terms included), and the privileged parameters
+mu for the critic (and, later, E_theta)."""
 
-from ftnet.config import EnvCfg, ObservationsCfg, SimCfg, TaskCfg, TerminationCfg, TrainCfg
+from ftnet.config import EnvCfg, ObservationsCfg, RewardsCfg, SimCfg, TaskCfg, TerminationCfg, TrainCfg
 from ftnet.faults import FaultCfg
 from ftnet.randomization import DomainRandCfg
 from ftnet.terrain import TerrainCfg
@@ -14,6 +15,7 @@ TASK = TaskCfg(
         faults=FaultCfg(enabled=True),
         domain_rand=DomainRandCfg(enabled=True),
         observations=ObservationsCfg(privileged=True),
+        rewards=RewardsCfg(heuristics="ftnet"),  # Table I with the VHIP and support-polygon terms
         # a complete failure makes the robot collapse; it must learn to get up, so touching the ground with the
         # trunk or a thigh does not end the episode, only tipping over does
         termination=TerminationCfg(body_contact=False, max_tilt=1.2),

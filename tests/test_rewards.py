@@ -97,12 +97,12 @@ def test_feet_air_time_bookkeeping():
 
 
 def test_manager_weights_scale_by_dt_and_clip():
-    cfg = RewardsCfg(weights={"tracking_lin_vel": 1.0, "lin_vel_z": -2.0}, only_positive_rewards=False)
+    cfg = RewardsCfg(weights={"tracking_lin_vel": 1.0, "lin_vel_z": -2.0}, only_positive_rewards=False, monitor=())
     m = rewards.RewardManager(cfg, dt=0.02, num_envs=1, device=torch.device("cpu"))
     s = state(base_lin_vel=torch.tensor([[0.5, 0.0, 1.0]]))
     # 1.0 * 0.02 * 1 + (-2.0) * 0.02 * 1.0 = -0.02
     assert m.compute(s).item() == pytest.approx(-0.02)
-    clipped = rewards.RewardManager(RewardsCfg(weights=cfg.weights), 0.02, 1, torch.device("cpu"))
+    clipped = rewards.RewardManager(RewardsCfg(weights=cfg.weights, monitor=()), 0.02, 1, torch.device("cpu"))
     assert clipped.compute(s).item() == 0.0
     with pytest.raises(ValueError, match="unknown reward terms"):
         rewards.RewardManager(RewardsCfg(weights={"nope": 1.0}), 0.02, 1, torch.device("cpu"))

@@ -114,6 +114,20 @@ TABLE_I_WEIGHTS = _frozen_map(
 )
 """The non-heuristic reward terms of the paper's Table I with their weights w_i."""
 
+HEURISTIC_WEIGHTS = MappingProxyType(
+    {
+        # Table I, red rows (Sec. III-A.2)
+        "ftnet": _frozen_map({"vhip_angle": -0.015, "vhip_acceleration": -0.01, "support_polygon_distance": -0.01}),
+        # the baseline [29]: Table I without the heuristic terms
+        "none": _frozen_map({}),
+        # GCPO [25]: recovery encouraged with a ||ZMP - COM|| penalty (weight ours: the scale of the ftnet terms)
+        "gcpo": _frozen_map({"zmp_com_distance": -0.02}),
+        # ACDR [8]: a constant penalty while a fault is active (weight ours)
+        "acdr": _frozen_map({"fault_active": -0.1}),
+    }
+)
+"""Reward terms (and weights) added by each heuristic variant of Sec. IV-E."""
+
 
 @dataclass(frozen=True, kw_only=True)
 class RewardsCfg:
@@ -128,9 +142,22 @@ class RewardsCfg:
     """Table I's 0.5 s in sum_f (t_air,f - 0.5)."""
     only_positive_rewards: bool = True
     """Clip the total reward at zero from below (legged_gym default): avoids learning early termination."""
+    heuristics: str = "none"
+    """Heuristic terms added to ``weights``: "ftnet" (VHIP angle, VHIP acceleration, support polygon; Table I),
+    "none" (the baseline), "gcpo" (||ZMP - COM||) or "acdr" (constant penalty under a fault); Sec. IV-E."""
+
+    monitor: tuple[str, ...] = ("vhip_angle", "vhip_acceleration", "support_polygon_distance")
+    """Terms computed and logged unweighted (``Episode_Monitor/<term>``, the per-step mean over each episode)
+    whatever their weight, so variants with and without the heuristics can be compared on the same quantities."""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "weights", _frozen_map(self.weights))
+        if self.heuristics not in HEURISTIC_WEIGHTS:
+            raise ValueError(f"heuristics must be one of {sorted(HEURISTIC_WEIGHTS)}, got {self.heuristics!r}")
+
+    def all_weights(self) -> dict[str, float]:
+        """``weights`` plus the terms of the selected heuristic variant."""
+        return {**self.weights, **HEURISTIC_WEIGHTS[self.heuristics]}
 
 
 @dataclass(frozen=True, kw_only=True)

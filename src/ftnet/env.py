@@ -9,7 +9,12 @@ State buffers that reward and observation functions read (all (num_envs, ...), b
     base_pos (3, world), base_quat (4), base_lin_vel (3), base_ang_vel (3), projected_gravity (3),
     base_height (), dof_pos (12), dof_vel (12), last_dof_vel (12), actions (12), last_actions (12),
     commands (3), foot_force (4, N), foot_contact (4, bool), feet_air_time (4, s),
-    feet_first_contact (4, bool), feet_air_time_at_touchdown (4, s), body_contact (bool), joint_torque (12).
+    feet_first_contact (4, bool), feet_air_time_at_touchdown (4, s), body_contact (bool), joint_torque (12),
+    com (3, world: whole-robot centre of mass), com_vel, com_acc (3, world, finite differences),
+    foot_pos (4, 3, world: foot contact points), cop (3, world: Eq. 2), motor_strength (12), fault_active ().
+
+Body and geom positions (com, foot_pos) and the touch sensors come from the last physics substep's forward pass,
+i.e. one substep (5 ms) before qpos and qvel, which the observations use directly.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ from tensordict import TensorDict
 
 from rsl_rl.env import VecEnv
 
-from ftnet import go1, observations
+from ftnet import go1, heuristics, observations
 from ftnet.config import EnvCfg
 from ftnet.faults import FaultSpec, MotorFaults
 from ftnet.math import quat_rotate_inverse, quat_yaw, yaw_quat
@@ -79,6 +84,7 @@ class Go1Env(VecEnv):
         self._height_points = height_map_points(self.device)
         self._init_buffers()
         self._ep_reward_means = torch.zeros(len(self.reward_manager.names), device=self.device)
+        self._ep_monitor_means = torch.zeros(len(self.reward_manager.monitor_names), device=self.device)
         self._ep_termination_means = torch.zeros(len(self.TERMINATION_CAUSES), device=self.device)
         self.extras: dict = {"log": {}}
 
@@ -107,9 +113,14 @@ class Go1Env(VecEnv):
         self.front_joints = torch.tensor(go1.FRONT_JOINTS, device=dev)
         self.rear_joints = torch.tensor(go1.REAR_JOINTS, device=dev)
         self._unit_strength = torch.ones(n, go1.NUM_JOINTS, **f32)
+        self._no_fault = torch.zeros(n, dtype=torch.bool, device=dev)
         # trunk footprint used to find the ground height at spawn
         fx, fy = torch.meshgrid(torch.linspace(-0.3, 0.3, 5), torch.linspace(-0.2, 0.2, 5), indexing="ij")
         self._spawn_points = torch.stack([fx.reshape(-1), fy.reshape(-1)], dim=-1).to(dev)
+        self._foot_geoms = torch.tensor([self.mjm.geom(f).id for f in go1.FEET], device=dev)
+        self._foot_radius = torch.tensor([0.0, 0.0, float(self.mjm.geom(go1.FEET[0]).size[0])], **f32)
+        self.com_vel = torch.zeros(n, 3, **f32)
+        self.com_acc = torch.zeros(n, 3, **f32)
 
         self.actions = torch.zeros(n, self.num_actions, **f32)
         self.last_actions = torch.zeros_like(self.actions)
@@ -130,6 +141,7 @@ class Go1Env(VecEnv):
         self.dof_vel = self.sim.qvel[:, 6:18]
         self.joint_torque = self.sim.actuator_force
         self._refresh_state()
+        self.last_com = self.com.clone()
 
     def _uniform(self, shape: tuple[int, ...], low: float, high: float) -> torch.Tensor:
         return low + (high - low) * torch.rand(shape, device=self.device, generator=self.generator)
@@ -145,6 +157,11 @@ class Go1Env(VecEnv):
         self.foot_force = sensors[:, self._foot_sensor_idx]
         self.foot_contact = self.foot_force > self.cfg.observations.contact_threshold
         self.body_contact = (sensors[:, self._body_sensor_idx] > self.cfg.termination.body_contact_force).any(dim=1)
+        # whole-robot centre of mass and the feet's ground contact points (sphere centre minus its radius)
+        mass = self.sim.body_mass
+        self.com = torch.sum(mass.unsqueeze(-1) * self.sim.xipos, dim=1) / mass.sum(dim=1, keepdim=True)
+        self.foot_pos = self.sim.geom_xpos[:, self._foot_geoms] - self._foot_radius
+        self.cop = heuristics.center_of_pressure(self.foot_pos, self.foot_force, self.foot_contact)
 
     def _update_feet_air_time(self) -> None:
         """legged_gym's air-time bookkeeping (contact filtered over two steps against sensor flicker)."""
@@ -167,6 +184,9 @@ class Go1Env(VecEnv):
 
         self.episode_length_buf += 1
         self._refresh_state()
+        com_vel = (self.com - self.last_com) / self.dt
+        self.com_acc = (com_vel - self.com_vel) / self.dt
+        self.com_vel, self.last_com = com_vel, self.com
         self._update_feet_air_time()
         self._check_termination()
         rewards = self.reward_manager.compute(self)
@@ -204,7 +224,12 @@ class Go1Env(VecEnv):
             [timed, self.out_of_terrain & self.time_outs, self.body_contact & dones, self.tilted & dones], dim=1
         ).float()
         self._ep_termination_means = torch.where(any_done, (causes * w).sum(dim=0), self._ep_termination_means)
-        log = {f"Episode_Reward/{k}": self._ep_reward_means[i] for i, k in enumerate(self.reward_manager.names)}
+        rm = self.reward_manager
+        steps = self.episode_length_buf.clamp(min=1).unsqueeze(1).float()
+        mon_means = (rm.monitor_sums / steps * w).sum(dim=0)
+        self._ep_monitor_means = torch.where(any_done, mon_means, self._ep_monitor_means)
+        log = {f"Episode_Reward/{k}": self._ep_reward_means[i] for i, k in enumerate(rm.names)}
+        log.update({f"Episode_Monitor/{k}": self._ep_monitor_means[i] for i, k in enumerate(rm.monitor_names)})
         for i, k in enumerate(self.TERMINATION_CAUSES):
             log[f"Episode_Termination/{k}"] = self._ep_termination_means[i]
         log["Sim/overflow_worlds"] = (self.sim.overflow != 0).sum().float()
@@ -248,6 +273,7 @@ class Go1Env(VecEnv):
         self.last_foot_contact = self.last_foot_contact & ~m1
         self.episode_length_buf = torch.where(mask, 0, self.episode_length_buf)
         self.reward_manager.episode_sums *= ~m1
+        self.reward_manager.monitor_sums *= ~m1
         if self.faults is not None:
             self.faults.resample(mask)
         self.rigid_body.resample(mask)
@@ -256,6 +282,9 @@ class Go1Env(VecEnv):
         self.foot_force = torch.where(m1, 0.0, self.foot_force)
         self.foot_contact = self.foot_contact & ~m1
         self.last_dof_vel = torch.where(m1, 0.0, self.last_dof_vel)
+        self.last_com = torch.where(m1, self.com, self.last_com)
+        self.com_vel = torch.where(m1, 0.0, self.com_vel)
+        self.com_acc = torch.where(m1, 0.0, self.com_acc)
         self._resample_commands(mask)
 
     def _resample_commands(self, mask: torch.Tensor) -> None:
@@ -284,6 +313,11 @@ class Go1Env(VecEnv):
         self.faults.set_scripted(specs)
         self._apply_faults()
         self._compute_observations()
+
+    @property
+    def fault_active(self) -> torch.Tensor:
+        """Whether a motor fault is in force (num_envs,)."""
+        return self.faults.fault_active if self.faults is not None else self._no_fault
 
     @property
     def motor_strength(self) -> torch.Tensor:

@@ -139,6 +139,7 @@ class MotorFaults:
         self.fault_alpha = torch.ones(n, go1.NUM_JOINTS, device=self.device)
         self.fault_onset = torch.full((n, go1.NUM_JOINTS), NEVER, dtype=torch.long, device=self.device)
         self.strength = self.healthy.clone()
+        self.fault_active = torch.zeros(n, dtype=torch.bool, device=self.device)
         self.scripted = False
 
     def resample(self, mask: torch.Tensor) -> None:
@@ -172,6 +173,7 @@ class MotorFaults:
         """Strengths in force at this policy step, written into the per-world gains and joint limits (Eq. 7, 9)."""
         active = episode_length_buf.unsqueeze(1) >= self.fault_onset
         self.strength = torch.where(active, self.fault_alpha, self.healthy)
+        self.fault_active = (active & (self.fault_onset < NEVER)).any(dim=1)
         s = self.strength
         self._gain[:, :, 0] = s * self._kp
         self._bias[:, :, 1] = -s * self._kp

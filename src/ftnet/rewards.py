@@ -3,8 +3,8 @@
 Each term ``r_i(env) -> (num_envs,)`` reads the env's state buffers (documented on :class:`ftnet.env.Go1Env`).
 The weights w_i live in :class:`ftnet.config.RewardsCfg`; the total is R_t = sum_i w_i r_i * dt (legged_gym's
 convention, which Table I's weights follow). A new term is a new function decorated with ``@term``; it is switched
-on by giving it a weight in the task config. The VHIP and support-polygon terms (Table I, red rows) register here
-in the same way.
+on by giving it a weight in the task config. The VHIP and support-polygon terms (Table I, red rows) and the
+benchmark variants of Sec. IV-E are switched on together by ``RewardsCfg.heuristics``.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Callable
 
 import torch
 
+from ftnet import heuristics
 from ftnet.config import RewardsCfg
 
 if TYPE_CHECKING:
@@ -94,24 +95,65 @@ def joint_motion_cosmetic_rear(env: Go1Env) -> torch.Tensor:
     return _cosmetic(env, env.rear_joints)
 
 
+# --- Table I, heuristic terms (Sec. III-A.2) and the benchmark variants of Sec. IV-E ----------------------------
+@term
+def vhip_angle(env: Go1Env) -> torch.Tensor:
+    """VHIP angle theta (Eq. 3) between the z axis and the COP-COM segment."""
+    return heuristics.vhip_angle(env.com, env.cop)
+
+
+@term
+def vhip_acceleration(env: Go1Env) -> torch.Tensor:
+    """VHIP acceleration squared, theta_ddot^2 (Eq. 4)."""
+    return torch.square(heuristics.vhip_angular_acceleration(env.com, env.cop))
+
+
+@term
+def support_polygon_distance(env: Go1Env) -> torch.Tensor:
+    """Distance to the support polygon, max_i |d_i| (Eqs. 5-6)."""
+    return heuristics.support_polygon_distance(env.com[:, :2], env.foot_pos[..., :2], env.foot_contact)
+
+
+@term
+def zmp_com_distance(env: Go1Env) -> torch.Tensor:
+    """GCPO variant: ||ZMP - COM^proj|| (ZMP of the cart-table model, :func:`ftnet.heuristics.zmp`)."""
+    ground = env.terrain.height_at(env.com[:, :2])
+    return torch.linalg.norm(heuristics.zmp(env.com, env.com_acc, ground) - env.com[:, :2], dim=-1)
+
+
+@term
+def fault_active(env: Go1Env) -> torch.Tensor:
+    """ACDR variant: 1 while a motor fault is in force, else 0."""
+    return env.fault_active.float()
+
+
 # --- the manager -----------------------------------------------------------------------------------------------
 class RewardManager:
     """Evaluates the weighted terms, keeps per-episode sums per term."""
 
     def __init__(self, cfg: RewardsCfg, dt: float, num_envs: int, device: torch.device) -> None:
-        unknown = sorted(set(cfg.weights) - set(TERMS))
+        weights = cfg.all_weights()
+        unknown = sorted(set(weights) - set(TERMS))
         if unknown:
             raise ValueError(f"unknown reward terms {unknown}; known: {sorted(TERMS)}")
         self.cfg = cfg
-        self.names = [n for n, w in cfg.weights.items() if w != 0.0]
-        self.scales = [cfg.weights[n] * dt for n in self.names]
+        unknown = sorted(set(cfg.monitor) - set(TERMS))
+        if unknown:
+            raise ValueError(f"unknown monitored terms {unknown}; known: {sorted(TERMS)}")
+        self.names = [n for n, w in weights.items() if w != 0.0]
+        self.scales = [weights[n] * dt for n in self.names]
         self.episode_sums = torch.zeros(num_envs, len(self.names), device=device)
         """Per-episode sum of each weighted term, columns in the order of ``names``."""
+        self.monitor_names = list(cfg.monitor)
+        self.monitor_sums = torch.zeros(num_envs, len(self.monitor_names), device=device)
+        """Per-episode sum of each monitored term's raw value r_i."""
 
     def compute(self, env: Go1Env) -> torch.Tensor:
         """R_t = sum_i w_i dt r_i (num_envs,), clipped at zero if ``only_positive_rewards``."""
         values = torch.stack([TERMS[n](env) * s for n, s in zip(self.names, self.scales)], dim=1)
         self.episode_sums += values
+        if self.monitor_names:
+            self.monitor_sums += torch.stack([TERMS[n](env) for n in self.monitor_names], dim=1)
         total = values.sum(dim=1)
         if self.cfg.only_positive_rewards:
             total = total.clamp(min=0.0)

@@ -37,7 +37,8 @@ class Simulator:
 
     Attributes (torch views sharing memory with mujoco_warp's Data, shape (num_envs, ...)):
         qpos (N, nq), qvel (N, nv), qacc_warmstart (N, nv), ctrl (N, nu), actuator_force (N, nu),
-        sensordata (N, nsensordata), xpos (N, nbody, 3), xipos (N, nbody, 3), overflow (N,).
+        sensordata (N, nsensordata), xpos (N, nbody, 3), xipos (N, nbody, 3), geom_xpos (N, ngeom, 3),
+        overflow (N,); body_mass (1 or N, nbody) of the model.
     """
 
     def __init__(
@@ -72,8 +73,10 @@ class Simulator:
         self.sensordata = wp.to_torch(d.sensordata)
         self.xpos = wp.to_torch(d.xpos)
         self.xipos = wp.to_torch(d.xipos)
+        self.geom_xpos = wp.to_torch(d.geom_xpos)
         self.overflow = wp.to_torch(d.overflow)
         self.time = wp.to_torch(d.time)
+        self.body_mass = wp.to_torch(self.m.body_mass)
 
         self._cuda = self.device.type == "cuda"
         if self._cuda:

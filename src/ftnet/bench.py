@@ -1,0 +1,137 @@
+"""Throughput benchmark: raw physics, ``env.step()`` and (optionally) full training iterations.
+
+    python -m ftnet.bench --tasks go1_flat go1_ft --num_envs 1024 4096 8192 --json bench.json
+
+Per task and world count it measures, on one device, in env steps per second at the policy rate (50 Hz):
+
+* ``physics_steps_per_s``: the captured graph of ``decimation`` physics steps alone, joint targets written in place
+  (the ceiling for that task's scene: same terrain, per-world gains where the task has faults);
+* ``env_steps_per_s``: ``env.step()`` with random actions (physics plus the env's post-processing);
+* ``train_steps_per_s`` (with ``--train_iterations``): rsl-rl iterations of collection and PPO update;
+
+plus the GPU memory in use and the first-step compile time. Nothing here is asserted: it prints and writes JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import gc
+import json
+import os
+import time
+from datetime import date
+
+os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
+
+import torch
+
+
+def _sync(device: str) -> None:
+    if device.startswith("cuda"):
+        torch.cuda.synchronize()
+
+
+def _gpu_mem_gb(device: str) -> float | None:
+    if not device.startswith("cuda"):
+        return None
+    free, total = torch.cuda.mem_get_info()
+    return (total - free) / 1e9
+
+
+def _rate(fn, n: int, num_envs: int, device: str) -> float:
+    _sync(device)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        fn()
+    _sync(device)
+    return n * num_envs / (time.perf_counter() - t0)
+
+
+def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_iterations: int) -> dict:
+    from ftnet.env import Go1Env
+    from ftnet.registry import load_task
+
+    task = load_task(task_name)
+    cfg = dataclasses.replace(task.env, num_envs=num_envs)
+    t0 = time.perf_counter()
+    env = Go1Env(cfg, device)
+    _sync(device)
+    setup_s = time.perf_counter() - t0
+    g = torch.Generator(device=device).manual_seed(0)
+    actions = [torch.randn(num_envs, 12, device=device, generator=g) * 0.5 for _ in range(8)]
+    targets = [env.default_dof_pos + 0.25 * a for a in actions]
+
+    k = [0]
+
+    def physics() -> None:
+        env.sim.ctrl.copy_(targets[k[0] % 8])
+        env.sim.step()
+        k[0] += 1
+
+    def env_step() -> None:
+        env.step(actions[k[0] % 8])
+        k[0] += 1
+
+    _rate(physics, 10, num_envs, device)  # warm-up
+    row = {"task": task_name, "num_envs": num_envs, "device": device, "setup_s": setup_s,
+           "compile_s": env.sim.compile_time_s}
+    row["physics_steps_per_s"] = _rate(physics, steps, num_envs, device)
+    env.reset(torch.ones(num_envs, dtype=torch.bool, device=device))
+    _rate(env_step, 10, num_envs, device)
+    row["env_steps_per_s"] = _rate(env_step, steps, num_envs, device)
+    row["env_over_physics"] = row["env_steps_per_s"] / row["physics_steps_per_s"]
+    if train_iterations > 0:
+        from rsl_rl.runners import OnPolicyRunner
+
+        runner = OnPolicyRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device)
+        runner.learn(1)  # warm-up
+        _sync(device)
+        t0 = time.perf_counter()
+        runner.learn(train_iterations)
+        _sync(device)
+        n = train_iterations * task.train.num_steps_per_env * num_envs
+        row["train_steps_per_s"] = n / (time.perf_counter() - t0)
+        row["train_over_physics"] = row["train_steps_per_s"] / row["physics_steps_per_s"]
+        del runner
+    row["gpu_mem_gb"] = _gpu_mem_gb(device)
+    del env
+    gc.collect()
+    if device.startswith("cuda"):
+        torch.cuda.empty_cache()
+    return row
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--tasks", nargs="+", default=["go1_flat", "go1_ft"])
+    p.add_argument("--num_envs", nargs="+", type=int, default=[1024, 4096, 8192])
+    p.add_argument("--steps", type=int, default=200, help="timed policy steps per measurement")
+    p.add_argument("--train_iterations", type=int, default=0, help="timed rsl-rl iterations (0: skip)")
+    p.add_argument("--device", default=None)
+    p.add_argument("--json", default=None, help="write the results here")
+    args = p.parse_args(argv)
+    device = args.device or ("cuda:0" if torch.cuda.is_available() else "cpu")
+    if device == "cpu":
+        torch.set_num_threads(1)
+    card = torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu"
+    rows = []
+    print(f"{'task':<16}{'envs':>7}{'physics/s':>13}{'env/s':>13}{'env/phys':>10}{'train/s':>13}{'mem GB':>8}"
+          f"{'compile s':>11}")
+    for task in args.tasks:
+        for n in args.num_envs:
+            r = bench_task(task, n, device, args.steps, args.train_iterations)
+            rows.append(r)
+            train = f"{r['train_steps_per_s']:>13.0f}" if "train_steps_per_s" in r else f"{'-':>13}"
+            mem = f"{r['gpu_mem_gb']:>8.1f}" if r["gpu_mem_gb"] is not None else f"{'-':>8}"
+            print(f"{task:<16}{n:>7}{r['physics_steps_per_s']:>13.0f}{r['env_steps_per_s']:>13.0f}"
+                  f"{r['env_over_physics']:>10.2f}{train}{mem}{r['compile_s']:>11.1f}", flush=True)
+    out = {"card": card, "date": date.today().isoformat(), "steps": args.steps, "rows": rows}
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(out, f, indent=1)
+    return out
+
+
+if __name__ == "__main__":
+    main()

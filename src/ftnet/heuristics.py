@@ -1,0 +1,95 @@
+"""The heuristics of Sec. III-A.2: the variable-height inverted pendulum (VHIP) and the support polygon.
+
+Batched torch functions, batch first: points (B, 3), feet (B, 4, 3) or (B, 4, 2), forces and contact flags (B, 4).
+p_COM is the whole robot's centre of mass (all bodies, not only the trunk). Used by the reward terms
+``vhip_angle``, ``vhip_acceleration`` and ``support_polygon_distance`` of :mod:`ftnet.rewards` (Table I, red rows),
+and by the benchmark variant ``gcpo`` (:func:`zmp`).
+"""
+
+from __future__ import annotations
+
+import torch
+
+GRAVITY = 9.81
+_EPS = 1e-9
+
+
+def center_of_pressure(foot_pos: torch.Tensor, foot_force_n: torch.Tensor, in_contact: torch.Tensor) -> torch.Tensor:
+    """Eq. 2: p_COP = sum_i (f_i . n) / sum_j (f_j . n) C_i over the feet in contact, (B, 3).
+
+    When no foot carries load (flight, or lying on the back), the COP is taken as the mean of the four foot
+    points, so the VHIP quantities stay defined (and penalise a COM far from the feet).
+    """
+    w = foot_force_n.clamp(min=0.0) * in_contact
+    total = w.sum(dim=1, keepdim=True)
+    loaded = total > _EPS
+    w = torch.where(loaded, w / total.clamp(min=_EPS), torch.full_like(w, 0.25))
+    return torch.sum(w.unsqueeze(-1) * foot_pos, dim=1)
+
+
+def vhip_angle(com: torch.Tensor, cop: torch.Tensor) -> torch.Tensor:
+    """Eq. 3: theta = arccos(|p_COM,z - p_COP,z| / ||p_COM - p_COP||), (B,), in [0, pi/2].
+
+    Heights are measured from the COP (the paper's |p_COM,z| with the COP as origin), so it holds on uneven
+    ground; theta = 0 when the COM coincides with the COP.
+    """
+    d = com - cop
+    norm = torch.linalg.norm(d, dim=-1)
+    cos = torch.where(norm > _EPS, d[:, 2].abs() / norm.clamp(min=_EPS), torch.ones_like(norm))
+    return torch.arccos(cos.clamp(0.0, 1.0))
+
+
+def vhip_angular_acceleration(com: torch.Tensor, cop: torch.Tensor, g: float = GRAVITY) -> torch.Tensor:
+    """Eq. 4: theta_ddot = -g sin(theta) / ||p_COM - p_COP||, (B,) (base linear acceleration neglected)."""
+    length = torch.linalg.norm(com - cop, dim=-1).clamp(min=1e-3)
+    return -g * torch.sin(vhip_angle(com, cop)) / length
+
+
+_PAIRS = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]
+_OTHERS = [[k for k in range(4) if k not in p] for p in _PAIRS]
+
+
+def support_polygon_distance(com_xy: torch.Tensor, foot_xy: torch.Tensor, in_contact: torch.Tensor) -> torch.Tensor:
+    """Eqs. 5-6: the penalty max_i |d_i| over the edges of the support polygon, (B,).
+
+    o_i = COM^proj - C_i (Eq. 5) and d_i is the distance from COM^proj to the line of the edge C_i C_j. Eq. 6 as
+    printed, S / ||C_i C_j|| with S the triangle area (o_i x o_j) / 2, is half that distance; the true distance
+    2 S / ||C_i C_j|| = |o_i x o_j| / ||C_i - C_j|| is used here.
+
+    The polygon is the convex hull of the loaded feet, found per sample from all foot pairs (a pair is an edge
+    when every other loaded foot lies on one side of its line), so the order of the feet does not matter and a
+    foot inside the triangle of the others is no vertex. Contacts: 4 or 3, the hull's edges; 2, the segment (one
+    edge); 1, the distance to that foot; 0, the hull of all four feet (the polygon the robot would stand on).
+    """
+    foot_xy = foot_xy[..., :2]
+    com_xy = com_xy[..., :2]
+    n_contact = in_contact.sum(dim=1)
+    loaded = torch.where((n_contact == 0).unsqueeze(1), torch.ones_like(in_contact), in_contact).bool()
+    i = torch.tensor([p[0] for p in _PAIRS], device=foot_xy.device)
+    j = torch.tensor([p[1] for p in _PAIRS], device=foot_xy.device)
+    k = torch.tensor(_OTHERS, device=foot_xy.device)  # (6, 2)
+    ci, cj = foot_xy[:, i], foot_xy[:, j]  # (B, 6, 2)
+    edge = cj - ci
+    ck = foot_xy[:, k]  # (B, 6, 2, 2)
+    side = edge[:, :, None, 0] * (ck[..., 1] - ci[:, :, None, 1]) - edge[:, :, None, 1] * (ck[..., 0] - ci[:, :, None, 0])
+    lk = loaded[:, k]  # (B, 6, 2)
+    tol = 1e-9
+    one_side = torch.all((side >= -tol) | ~lk, dim=-1) | torch.all((side <= tol) | ~lk, dim=-1)
+    is_edge = loaded[:, i] & loaded[:, j] & one_side
+    oi, oj = com_xy.unsqueeze(1) - ci, com_xy.unsqueeze(1) - cj  # Eq. 5
+    cross = oi[..., 0] * oj[..., 1] - oi[..., 1] * oj[..., 0]
+    d = cross.abs() / torch.linalg.norm(edge, dim=-1).clamp(min=1e-6)  # 2 S / ||C_i C_j||
+    d_max = torch.where(is_edge, d, torch.zeros_like(d)).amax(dim=1)
+    # one foot: the distance to it
+    point = torch.sum(foot_xy * loaded.unsqueeze(-1), dim=1)
+    to_point = torch.linalg.norm(com_xy - point, dim=-1)
+    return torch.where(loaded.sum(dim=1) == 1, to_point, d_max)
+
+
+def zmp(com: torch.Tensor, com_acc: torch.Tensor, ground_z: torch.Tensor, g: float = GRAVITY) -> torch.Tensor:
+    """Zero moment point (B, 2) of a point mass at ``com`` (B, 3) with acceleration ``com_acc`` (B, 3) over ground
+    at height ``ground_z`` (B,): p_ZMP,xy = p_COM,xy - (z_COM - z_ground) / (g + a_z) a_xy (the cart-table model;
+    the COM's angular momentum is neglected). Used by the GCPO benchmark variant: ||ZMP - COM^proj||."""
+    h = (com[:, 2] - ground_z).clamp(min=0.0)
+    denom = (g + com_acc[:, 2]).clamp(min=1.0)
+    return com[:, :2] - (h / denom).unsqueeze(-1) * com_acc[:, :2]

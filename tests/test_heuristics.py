@@ -1,0 +1,128 @@
+"""Sec. III-A.2 heuristics against geometry worked out by hand (issue: rectangle, square, triangle, segment)."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import mujoco
+import pytest
+import torch
+
+from ftnet import heuristics as H
+from ftnet.config import HEURISTIC_WEIGHTS
+
+RECT = torch.tensor([[[0.2, -0.1, 0.0], [0.2, 0.1, 0.0], [-0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]]])  # FR FL RR RL
+ALL4 = torch.ones(1, 4, dtype=torch.bool)
+
+
+def test_cop_equal_and_unequal_forces():
+    assert torch.allclose(H.center_of_pressure(RECT, torch.full((1, 4), 30.0), ALL4), torch.zeros(1, 3), atol=1e-7)
+    # forces 10, 20, 30, 40: x = (0.2 * 30 - 0.2 * 70) / 100 = -0.08, y = 0.1 (-10 + 20 - 30 + 40) / 100 = 0.02
+    cop = H.center_of_pressure(RECT, torch.tensor([[10.0, 20.0, 30.0, 40.0]]), ALL4)
+    assert torch.allclose(cop, torch.tensor([[-0.08, 0.02, 0.0]]), atol=1e-7)
+    # a foot not in contact carries no weight even if its sensor reads a force
+    cop = H.center_of_pressure(RECT, torch.tensor([[10.0, 10.0, 10.0, 99.0]]), torch.tensor([[1, 1, 1, 0]]).bool())
+    assert torch.allclose(cop, torch.tensor([[0.2 / 3, -0.1 / 3, 0.0]]), atol=1e-7)
+    # no load at all: the mean of the feet
+    cop = H.center_of_pressure(RECT + 0.05, torch.zeros(1, 4), torch.zeros(1, 4, dtype=torch.bool))
+    assert torch.allclose(cop, torch.full((1, 3), 0.05), atol=1e-7)
+
+
+def test_vhip_angle_and_acceleration():
+    cop = torch.tensor([[0.1, -0.2, 0.05]])
+    above = cop + torch.tensor([[0.0, 0.0, 0.3]])
+    assert H.vhip_angle(above, cop).item() == pytest.approx(0.0, abs=1e-6)
+    assert H.vhip_angular_acceleration(above, cop).item() == pytest.approx(0.0, abs=1e-5)
+    side = cop + torch.tensor([[0.1, 0.0, 0.3]])
+    theta = math.atan(1.0 / 3.0)
+    assert H.vhip_angle(side, cop).item() == pytest.approx(theta, abs=1e-6)
+    assert H.vhip_angular_acceleration(side, cop).item() == pytest.approx(-9.81 * math.sin(theta) / math.sqrt(0.1),
+                                                                        rel=1e-5)
+    # heights from the COP: a COM below the COP level (on a slope) gives the same angle
+    assert H.vhip_angle(cop + torch.tensor([[0.1, 0.0, -0.3]]), cop).item() == pytest.approx(theta, abs=1e-6)
+
+
+SQUARE = torch.tensor([[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]])
+
+
+def spd(com, feet, contact=(1, 1, 1, 1)):
+    return H.support_polygon_distance(torch.tensor([com]), feet, torch.tensor([contact]).bool()).item()
+
+
+def test_square_polygon():
+    """COM (0.25, 0.5) in the unit square: edge distances 0.25, 0.5, 0.75, 0.5, so max |d_i| = 0.75 (Eq. 6 as
+    printed would give half of each)."""
+    assert spd([0.25, 0.5], SQUARE) == pytest.approx(0.75)
+    # a foot order whose polygon crosses itself changes nothing
+    crossed = SQUARE[:, [0, 2, 1, 3]]
+    assert spd([0.25, 0.5], crossed) == pytest.approx(0.75)
+    # COM outside the square: distances to the lines x = 0, x = 1, y = 0, y = 1 are 1.5, 0.5, 0.5, 0.5
+    assert spd([1.5, 0.5], SQUARE) == pytest.approx(1.5)
+
+
+def test_triangle_segment_point_and_none():
+    tri = torch.tensor([[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [5.0, 5.0]]])
+    # 3 contacts: distances 0.25 (y = 0), 0.25 (x = 0), |0.25 + 0.25 - 1| / sqrt 2 (x + y = 1)
+    assert spd([0.25, 0.25], tri, (1, 1, 1, 0)) == pytest.approx(0.5 / math.sqrt(2.0))
+    # 4 contacts with one foot inside the triangle of the others: the hull is the triangle
+    inner = torch.tensor([[[0.0, 0.0], [2.0, 0.0], [0.0, 2.0], [0.5, 0.5]]])
+    assert spd([0.25, 0.25], inner) == pytest.approx(1.5 / math.sqrt(2.0))
+    # 2 contacts: the segment from (0, 0) to (1, 0)
+    assert spd([0.5, 0.3], tri, (1, 1, 0, 0)) == pytest.approx(0.3)
+    # 1 contact: the distance to that foot
+    assert spd([0.0, 0.0], SQUARE, (0, 0, 1, 0)) == pytest.approx(math.sqrt(2.0))
+    # no contact: the polygon of all four feet
+    assert spd([0.25, 0.5], SQUARE, (0, 0, 0, 0)) == pytest.approx(0.75)
+
+
+def test_batched_shapes():
+    b = 5
+    d = H.support_polygon_distance(torch.rand(b, 2), torch.rand(b, 4, 3), torch.rand(b, 4) > 0.3)
+    assert d.shape == (b,) and torch.all(torch.isfinite(d))
+    com, cop = torch.rand(b, 3), torch.rand(b, 3)
+    assert H.vhip_angle(com, cop).shape == (b,) and H.vhip_angular_acceleration(com, cop).shape == (b,)
+
+
+def test_zmp_of_the_cart_table():
+    com = torch.tensor([[0.2, 0.1, 0.3]])
+    assert torch.allclose(H.zmp(com, torch.zeros(1, 3), torch.zeros(1)), com[:, :2])
+    # a_x = 1 m/s^2 at 0.3 m: the ZMP lies 0.3 / 9.81 m behind the COM
+    z = H.zmp(com, torch.tensor([[1.0, 0.0, 0.0]]), torch.zeros(1))
+    assert torch.allclose(z, torch.tensor([[0.2 - 0.3 / 9.81, 0.1]]), atol=1e-7)
+
+
+def test_table_i_heuristic_weights_and_variants(ft_task):
+    assert dict(HEURISTIC_WEIGHTS["ftnet"]) == {"vhip_angle": -0.015, "vhip_acceleration": -0.01,
+                                                "support_polygon_distance": -0.01}
+    assert ft_task.env.rewards.heuristics == "ftnet"
+    from ftnet.registry import load_task
+
+    assert load_task("go1_ft_noheur").env.rewards.all_weights() == dict(ft_task.env.rewards.weights)
+    assert "zmp_com_distance" in load_task("go1_ft_gcpo").env.rewards.all_weights()
+    assert "fault_active" in load_task("go1_ft_acdr").env.rewards.all_weights()
+
+
+def test_env_com_is_the_whole_robot_com(ft_flat_env):
+    """The env's p_COM equals MuJoCo C's whole-model centre of mass (subtree_com of the world body), computed on a
+    host model carrying world 1's randomised masses and trunk COM offset."""
+    env = ft_flat_env
+    env.step(torch.zeros(2, 12))
+    env.sim.forward()  # kinematics at the current qpos (after a step they are the last substep's, 5 ms earlier)
+    env._refresh_state()
+    host = copy.copy(env.mjm)
+    host.body_mass[:] = env.rigid_body._mass[1].double().numpy()
+    host.body_ipos[:] = env.rigid_body._ipos[1].double().numpy()
+    mjd = mujoco.MjData(host)
+    mujoco.mj_setConst(host, mjd)  # body_subtreemass of the new masses
+    mjd.qpos[:] = env.sim.qpos[1].double().numpy()
+    mujoco.mj_forward(host, mjd)
+    assert torch.allclose(env.com[1].double(), torch.as_tensor(mjd.subtree_com[0]), atol=1e-5)
+    assert host.body_mass[1] != env.mjm.body_mass[1]  # the masses really were randomised
+    # the device's body_subtreemass (recomputed by ftnet) equals MuJoCo's mj_setConst
+    assert torch.allclose(env.rigid_body._subtreemass[1].double(), torch.as_tensor(host.body_subtreemass), atol=1e-5)
+    # and the heuristic terms of go1_ft are computed and logged per episode
+    names = env.reward_manager.names
+    assert {"vhip_angle", "vhip_acceleration", "support_polygon_distance"} <= set(names)
+    assert "Episode_Reward/vhip_angle" in env.extras["log"]
+    assert "Episode_Monitor/support_polygon_distance" in env.extras["log"]
