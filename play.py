@@ -42,6 +42,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--json", default=None, help="write world 0's trajectory to this JSON file")
     p.add_argument("--video", default=None, help="render world 0 to this MP4 file")
     p.add_argument("--settle_s", type=float, default=2.0, help="seconds excluded from the tracking error at the start")
+    p.add_argument("--latent", choices=("adaptor", "encoder"), default="adaptor",
+                   help="FT-Net policies: the latent from the adaptor E_phi (deployable, default) or E_theta")
+    p.add_argument("--export", default=None, metavar="DIR",
+                   help="FT-Net policies: write E_phi + pi as DIR/policy.pt (TorchScript) and DIR/policy.onnx")
     p.add_argument("--fault", action="append", default=[], metavar="JOINT=ALPHA[@SECONDS]",
                    help="motor fault, e.g. FR_calf=0.0@2.5 (alpha 0 from t = 2.5 s); repeatable; "
                         "FR_calf=0.2 acts from t = 0")
@@ -86,9 +90,8 @@ def main(argv: list[str] | None = None) -> dict:
     ckpt = cli.resolve_checkpoint(cli.resolve_run(args.load_run, cli.experiment_dir(args.logdir, task)), args.checkpoint)
 
     import torch
-    from rsl_rl.runners import OnPolicyRunner
-
     from ftnet.env import Go1Env
+    from ftnet.runner import FTNetRunner
 
     cli.setup_torch(device)
     obs_cfg = dataclasses.replace(task.env.observations, add_noise=False)
@@ -98,9 +101,20 @@ def main(argv: list[str] | None = None) -> dict:
     if faults:  # scripted faults only: no random ones, healthy motors at strength 1
         env_cfg = dataclasses.replace(env_cfg, faults=dataclasses.replace(env_cfg.faults, enabled=True))
     env = Go1Env(env_cfg, device)
-    runner = OnPolicyRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device)
-    runner.load(str(ckpt), map_location=device)
+    runner = FTNetRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device)
+    try:
+        runner.load(str(ckpt), map_location=device)
+    except (RuntimeError, KeyError) as e:
+        cli.fail(f"checkpoint {ckpt} does not fit task {task.name!r} ({type(e).__name__}: {str(e)[:200]})")
+    if runner.is_ftnet:
+        runner.set_latent(args.latent)
+    if args.export:
+        if not runner.is_ftnet:
+            cli.fail(f"--export needs an FT-Net policy (with the adaptor E_phi); task {task.name!r} has none")
+        for path in runner.export(args.export):
+            print(f"[ftnet] exported {path}")
     policy = runner.get_inference_policy(device)
+    actor = runner.alg.get_policy()
     print(f"[ftnet] playing {ckpt} on {device} ({num_envs} world(s), {args.steps} steps)")
     if cmd is not None:
         env.set_commands(cmd)
@@ -115,6 +129,7 @@ def main(argv: list[str] | None = None) -> dict:
     settle_steps = int(args.settle_s / env.dt)
     with torch.inference_mode():
         for i in range(args.steps):
+            latent = actor.latent(obs)[0].tolist() if runner.is_ftnet else None  # the e that picks this action
             actions = policy(obs)
             obs, _, dones, extras = env.step(actions)
             # world 0 after the step (a fall resets the world: the record then shows the new episode)
@@ -133,6 +148,7 @@ def main(argv: list[str] | None = None) -> dict:
                 "joint_torque": env.joint_torque[0].tolist(),
                 "actions": env.actions[0].tolist(),
                 "alpha": env.motor_strength[0].tolist(),
+                **({"latent": latent} if latent is not None else {}),
                 "terminated": terminated,
             }
             records.append(rec)

@@ -45,9 +45,8 @@ def main(argv: list[str] | None = None) -> Path:
     resume_path = cli.resolve_checkpoint(cli.resolve_run(args.load_run, exp_dir), args.checkpoint) if args.resume else None
 
     import torch
-    from rsl_rl.runners import OnPolicyRunner
-
     from ftnet.env import Go1Env
+    from ftnet.runner import FTNetRunner
 
     cli.setup_torch(device)
     torch.manual_seed(seed)
@@ -70,8 +69,9 @@ def main(argv: list[str] | None = None) -> Path:
     t_start = time.perf_counter()
     env = Go1Env(env_cfg, device)
     print(f"[ftnet] {task.name}: {num_envs} worlds on {device}; physics graph ready in {env.sim.compile_time_s:.1f} s")
-    runner = OnPolicyRunner(env, rsl_cfg, log_dir=str(log_dir), device=device)
-    runner.logger.git_status_repos = []
+    adaptor = train_cfg.adaptor
+    after = adaptor.after_iterations if adaptor is not None and adaptor.schedule == "after" else 0
+    runner = FTNetRunner(env, rsl_cfg, log_dir=str(log_dir), device=device, adaptor_iterations=after)
     if resume_path is not None:
         runner.load(str(resume_path), map_location=device)
         runner.current_learning_iteration += 1  # continue after the saved iteration, not repeat it
@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> Path:
     runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
     t_end = time.perf_counter()
 
-    steps = train_cfg.max_iterations * train_cfg.num_steps_per_env * num_envs
+    steps = (train_cfg.max_iterations + after) * train_cfg.num_steps_per_env * num_envs
     rewards = list(runner.logger.rewbuffer)
     lengths = list(runner.logger.lenbuffer)
     summary = {
@@ -89,6 +89,7 @@ def main(argv: list[str] | None = None) -> Path:
         "card": torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu",
         "num_envs": num_envs,
         "iterations": train_cfg.max_iterations,
+        "adaptor_only_iterations": after,
         "env_steps": steps,
         "wall_time_s": t_end - t_start,
         "learn_time_s": t_end - t_learn,

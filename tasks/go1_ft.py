@@ -1,8 +1,10 @@
 """go1_ft: FT-Net training (paper Sec. III-IV): motor faults at any moment (Eq. 7-9), undulating terrain in
 [-5, 5] cm, rigid-body randomisation, all of Table I (heuristic terms included), and the privileged parameters
-mu for the critic (and, later, E_theta)."""
+mu for E_theta and the critic, the 30-step history for E_phi."""
 
-from ftnet.config import EnvCfg, ObservationsCfg, RewardsCfg, SimCfg, TaskCfg, TerminationCfg, TrainCfg
+from ftnet.config import (
+    AdaptorCfg, EnvCfg, ObservationsCfg, RewardsCfg, SimCfg, TaskCfg, TerminationCfg, TrainCfg,
+)
 from ftnet.faults import FaultCfg
 from ftnet.randomization import DomainRandCfg
 from ftnet.terrain import TerrainCfg
@@ -14,7 +16,7 @@ TASK = TaskCfg(
         terrain=TerrainCfg(kind="undulating", undulation=0.05),
         faults=FaultCfg(enabled=True),
         domain_rand=DomainRandCfg(enabled=True),
-        observations=ObservationsCfg(privileged=True),
+        observations=ObservationsCfg(privileged=True, history_length=30),
         rewards=RewardsCfg(heuristics="ftnet"),  # Table I with the VHIP and support-polygon terms
         # a complete failure makes the robot collapse; it must learn to get up, so touching the ground with the
         # trunk or a thigh does not end the episode, only tipping over does
@@ -23,5 +25,11 @@ TASK = TaskCfg(
         # overflow is logged as Sim/overflow_worlds
         sim=SimCfg(nconmax=32, njmax=128),
     ),
-    train=TrainCfg(experiment_name="go1_ft", max_iterations=2000, critic_obs_groups=("critic", "privileged")),
+    # FT-Net: pi and E_theta by PPO, E_phi regressed concurrently (Fig. 2); the critic also sees mu
+    train=TrainCfg(
+        experiment_name="go1_ft",
+        max_iterations=2000,
+        adaptor=AdaptorCfg(),
+        critic_obs_groups=("critic", "privileged"),
+    ),
 )

@@ -94,6 +94,10 @@ class ObservationsCfg:
     dof_vel_noise: float = 1.5
     clip: float = 100.0
     """Observations are clipped to [-clip, clip]."""
+    history_length: int = 0
+    """Keep the ``"history"`` group (num_envs, N, 49): o_{t-1} ... o_{t-N}, row 0 the most recent, as the policy
+    saw them (with noise); a reset world's history is filled with its first observation. 0: no history (N = 30
+    for the adaptor E_phi, Eq. 10)."""
     privileged: bool = False
     """Add the ``"privileged"`` group mu (211 values: motor strengths 12, rigid-body properties 12, height map
     187; Sec. III-A) and append it to the critic group."""
@@ -221,6 +225,29 @@ class PPOCfg:
 
 
 @dataclass(frozen=True, kw_only=True)
+class AdaptorCfg:
+    """FT-Net's encoder E_theta and adaptor E_phi (Sec. III-C, Fig. 2; :mod:`ftnet.models`, :mod:`ftnet.runner`)."""
+
+    latent_dim: int = 8
+    """Size of e_theta and e_phi."""
+    encoder_hidden_dims: tuple[int, ...] = (256, 128)
+    """E_theta: MLP [256, 128, 8] (Sec. IV)."""
+    learning_rate: float = 1.0e-3
+    """Adam learning rate of E_phi (its own optimiser)."""
+    epochs: int = 1
+    """Passes of the adaptor regression over each rollout."""
+    mini_batches: int = 4
+    schedule: str = "concurrent"
+    """"concurrent": E_phi regresses e_theta in every PPO iteration (FT-Net); "after": only after PPO, for
+    ``after_iterations`` iterations on rollouts of the frozen policy (the two-phase RMA pipeline, EncNetParam)."""
+    after_iterations: int = 0
+    rollout_latent: str = "encoder"
+    """Latent driving the rollouts: "encoder" (the paper), "adaptor", or "schedule" (E_phi's share of the
+    samples grows linearly from 0 to 1 over ``schedule_iterations``)."""
+    schedule_iterations: tuple[int, int] = (0, 1000)
+
+
+@dataclass(frozen=True, kw_only=True)
 class TrainCfg:
     """The rsl-rl runner configuration."""
 
@@ -233,6 +260,10 @@ class TrainCfg:
     critic_hidden_dims: tuple[int, ...] = (512, 256, 128)
     activation: str = "elu"
     init_noise_std: float = 1.0
+    actor_obs_groups: tuple[str, ...] = ("policy",)
+    """Observation groups concatenated into the actor's input (NetParam adds "privileged": raw mu)."""
+    adaptor: AdaptorCfg | None = None
+    """FT-Net's E_theta and E_phi; None for a plain MLP policy (DRParam, NetParam)."""
     critic_obs_groups: tuple[str, ...] = ("critic",)
     """Observation groups the critic sees (go1_ft adds "privileged", mu)."""
     obs_normalization: bool = False
@@ -241,18 +272,28 @@ class TrainCfg:
 
     def to_rsl_rl(self) -> dict[str, Any]:
         """The dict that rsl_rl's OnPolicyRunner takes."""
+        actor = {
+            "class_name": "MLPModel",
+            "hidden_dims": list(self.actor_hidden_dims),
+            "activation": self.activation,
+            "obs_normalization": self.obs_normalization,
+            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": self.init_noise_std},
+        }
+        algorithm = {"class_name": "PPO", **dataclasses.asdict(self.ppo)}
+        if self.adaptor is not None:
+            a = self.adaptor
+            actor.update(class_name="ftnet.models:FTNetActor", latent_dim=a.latent_dim,
+                         encoder_hidden_dims=list(a.encoder_hidden_dims))
+            algorithm.update(class_name="ftnet.runner:FTNetPPO", adaptor_lr=a.learning_rate,
+                             adaptor_epochs=a.epochs, adaptor_mini_batches=a.mini_batches,
+                             adaptor_schedule=a.schedule, rollout_latent=a.rollout_latent,
+                             schedule_iterations=list(a.schedule_iterations))
         return {
             "num_steps_per_env": self.num_steps_per_env,
             "save_interval": self.save_interval,
-            "obs_groups": {"actor": ["policy"], "critic": list(self.critic_obs_groups)},
-            "algorithm": {"class_name": "PPO", **dataclasses.asdict(self.ppo)},
-            "actor": {
-                "class_name": "MLPModel",
-                "hidden_dims": list(self.actor_hidden_dims),
-                "activation": self.activation,
-                "obs_normalization": self.obs_normalization,
-                "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": self.init_noise_std},
-            },
+            "obs_groups": {"actor": list(self.actor_obs_groups), "critic": list(self.critic_obs_groups)},
+            "algorithm": algorithm,
+            "actor": actor,
             "critic": {
                 "class_name": "MLPModel",
                 "hidden_dims": list(self.critic_hidden_dims),

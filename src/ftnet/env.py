@@ -107,6 +107,8 @@ class Go1Env(VecEnv):
         self._foot_sensor_idx = torch.tensor([adr[s] for s in go1.FOOT_TOUCH_SENSORS], device=dev)
         self._body_sensor_idx = torch.tensor([adr[s] for s in go1.BODY_TOUCH_SENSORS], device=dev)
         self._noise_scale = observations.noise_scale_vector(self.cfg.observations, dev)
+        self._history = torch.zeros(n, self.cfg.observations.history_length, observations.POLICY_DIM, **f32)
+        self._just_reset = torch.ones(n, device=dev, dtype=torch.bool)
         self._gravity_dir = torch.tensor([0.0, 0.0, -1.0], **f32).expand(n, 3)
         oc = self.cfg.observations
         self.command_scale = torch.tensor([oc.lin_vel_scale, oc.lin_vel_scale, oc.ang_vel_scale], **f32)
@@ -192,6 +194,7 @@ class Go1Env(VecEnv):
         rewards = self.reward_manager.compute(self)
         dones = self.terminated | self.time_outs
         self._log_finished_episodes(dones)
+        self._just_reset = torch.zeros_like(dones)
         self.reset(dones)
         self._resample_commands(self.episode_length_buf % self._resample_steps == 0)
         self._apply_faults()
@@ -272,6 +275,7 @@ class Go1Env(VecEnv):
         self.feet_air_time = torch.where(m1, 0.0, self.feet_air_time)
         self.last_foot_contact = self.last_foot_contact & ~m1
         self.episode_length_buf = torch.where(mask, 0, self.episode_length_buf)
+        self._just_reset = self._just_reset | mask
         self.reward_manager.episode_sums *= ~m1
         self.reward_manager.monitor_sums *= ~m1
         if self.faults is not None:
@@ -336,7 +340,14 @@ class Go1Env(VecEnv):
         if self.cfg.observations.add_noise:
             noise = (2.0 * torch.rand(o_t.shape, device=self.device, generator=self.generator) - 1.0)
             o_t = o_t + noise * self._noise_scale
-        groups = {"policy": torch.clamp(o_t, -clip, clip), "critic": torch.clamp(critic, -clip, clip)}
+        o_t = torch.clamp(o_t, -clip, clip)
+        groups = {"policy": o_t, "critic": torch.clamp(critic, -clip, clip)}
+        if self.cfg.observations.history_length > 0:
+            # o_{t-1} ... o_{t-N}; a world that was just reset has no past: its first observation stands in
+            fresh = self._just_reset.view(-1, 1, 1)
+            hist = torch.where(fresh, o_t.unsqueeze(1).expand_as(self._history), self._history)
+            groups["history"] = hist
+            self._history = torch.cat([o_t.unsqueeze(1), hist[:, :-1]], dim=1)
         if self.cfg.observations.privileged:
             yaw = quat_yaw(self.base_quat)
             self.height_map = height_map(self.terrain, self.base_pos, yaw, self._height_points)

@@ -18,6 +18,9 @@ slice       size   quantity                                                   sc
 ``"critic"`` (privileged, noise free): o_t, then base linear velocity (base frame, x2.0), foot normal contact
 forces (x0.01, N) and the trunk height above the ground (m): 49 + 3 + 4 + 1 = 57 values.
 
+``"history"`` (when ``ObservationsCfg.history_length`` = N > 0): (N, 49), the noisy o_{t-1} ... o_{t-N}, row 0
+the most recent, the input of the adaptor E_phi (Eq. 10).
+
 ``"privileged"`` (when ``ObservationsCfg.privileged``): mu of Sec. III-A, 211 values: motor strengths in force
 (12, alpha at a failed joint), rigid-body properties (12, :mod:`ftnet.randomization`), height map (187 heights
 relative to the base, m, :mod:`ftnet.terrain`).

@@ -1,0 +1,194 @@
+"""FT-Net training (Fig. 2): PPO on pi and E_theta, and the adaptor E_phi regressed concurrently.
+
+:class:`FTNetPPO` (an rsl-rl ``PPO``): each iteration, PPO updates pi and E_theta with e = E_theta(mu) (Sec. III-A);
+then, on the rollout just collected, E_phi regresses the detached e_theta from the observation history with an MSE
+loss and its own Adam optimiser (Sec. III-C: "optimizing the policy and the online adaptor concurrently").
+``adaptor_schedule="after"`` gives instead the two-phase RMA pipeline of [17], [18] (EncNetParam): no adaptor
+updates during PPO, then ``adaptor_iterations`` of adaptor-only regression on rollouts of the frozen policy
+driven by E_phi, run by :meth:`FTNetRunner.learn`.
+
+Which latent drives the rollouts is ``rollout_latent``: "encoder" (the paper: E_phi is used at deployment),
+"adaptor", or "schedule" (the share of rollout samples driven by E_phi grows linearly from 0 to 1 between the
+iterations of ``schedule_iterations``).
+
+:class:`FTNetRunner` (an rsl-rl ``OnPolicyRunner``) adds the adaptor phase, the adaptor optimiser in checkpoints,
+inference with a chosen latent, and the export of E_phi + pi (TorchScript and ONNX).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F
+
+from rsl_rl.algorithms import PPO
+from rsl_rl.runners import OnPolicyRunner
+
+from ftnet.models import DeployPolicy, FTNetActor
+
+
+class FTNetPPO(PPO):
+    """PPO with FT-Net's adaptor update; its actor must be an :class:`FTNetActor`."""
+
+    def __init__(
+        self,
+        actor,
+        critic,
+        storage,
+        *,
+        adaptor_lr: float = 1e-3,
+        adaptor_epochs: int = 1,
+        adaptor_mini_batches: int = 4,
+        adaptor_schedule: str = "concurrent",
+        rollout_latent: str = "encoder",
+        schedule_iterations: tuple[int, int] = (0, 1000),
+        **kwargs,
+    ) -> None:
+        super().__init__(actor, critic, storage, **kwargs)
+        if not isinstance(self._raw_actor, FTNetActor):
+            raise TypeError("FTNetPPO needs an FTNetActor")
+        if adaptor_schedule not in ("concurrent", "after"):
+            raise ValueError(f"adaptor_schedule must be 'concurrent' or 'after', got {adaptor_schedule!r}")
+        if rollout_latent not in ("encoder", "adaptor", "schedule"):
+            raise ValueError(f"rollout_latent must be encoder, adaptor or schedule, got {rollout_latent!r}")
+        self.adaptor_epochs, self.adaptor_mini_batches = adaptor_epochs, adaptor_mini_batches
+        self.adaptor_schedule, self.rollout_latent = adaptor_schedule, rollout_latent
+        self.schedule_iterations = tuple(schedule_iterations)
+        self.adaptor_optimizer = torch.optim.Adam(self._raw_actor.adaptor.parameters(), lr=adaptor_lr)
+        self.iteration = 0
+        self._set_rollout_latent()
+
+    # --- latents -------------------------------------------------------------------------------------------------
+    def _set_rollout_latent(self) -> None:
+        actor = self._raw_actor
+        if self.rollout_latent == "schedule":
+            a, b = self.schedule_iterations
+            actor.latent_source = "mix"
+            actor.adaptor_prob = min(1.0, max(0.0, (self.iteration - a) / max(1, b - a)))
+        else:
+            actor.latent_source = self.rollout_latent
+
+    # --- updates -------------------------------------------------------------------------------------------------
+    def update(self) -> dict[str, float]:
+        """PPO on pi and E_theta (e = E_theta(mu)), then the concurrent adaptor regression."""
+        actor = self._raw_actor
+        actor.latent_source = "encoder"
+        losses = super().update()
+        if self.adaptor_schedule == "concurrent":
+            losses.update(self.update_adaptor())
+        self.iteration += 1
+        self._set_rollout_latent()
+        return losses
+
+    def update_adaptor(self) -> dict[str, float]:
+        """MSE(E_phi(history), E_theta(mu).detach()) over the stored rollout; returns the mean loss and the mean
+        distance ||e_phi - e_theta|| (the encoder-adaptor latent gap)."""
+        actor = self._raw_actor
+        obs = self.storage.observations.flatten(0, 1)
+        n = obs.batch_size[0]
+        size = n // self.adaptor_mini_batches
+        total_loss = torch.zeros((), device=self.device)
+        total_gap = torch.zeros((), device=self.device)
+        count = 0
+        for _ in range(self.adaptor_epochs):
+            perm = torch.randperm(n, device=self.device)
+            for i in range(self.adaptor_mini_batches):
+                idx = perm[i * size:(i + 1) * size]
+                batch = obs[idx]
+                with torch.no_grad():
+                    target = actor.encoder_latent(batch)
+                pred = actor.adaptor_latent(batch)
+                loss = F.mse_loss(pred, target)
+                self.adaptor_optimizer.zero_grad()
+                loss.backward()
+                self.adaptor_optimizer.step()
+                total_loss += loss.detach()
+                total_gap += torch.linalg.norm(pred.detach() - target, dim=-1).mean()
+                count += 1
+        actor.adaptor.zero_grad(set_to_none=True)
+        return {"adaptor": (total_loss / count).item(), "latent_gap": (total_gap / count).item()}
+
+    # --- checkpoints ---------------------------------------------------------------------------------------------
+    def save(self) -> dict:
+        saved = super().save()  # the actor's state dict holds E_theta and E_phi
+        saved["adaptor_optimizer_state_dict"] = self.adaptor_optimizer.state_dict()
+        saved["ftnet_iteration"] = self.iteration
+        return saved
+
+    def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
+        result = super().load(loaded_dict, load_cfg, strict)
+        if (load_cfg is None or load_cfg.get("optimizer")) and "adaptor_optimizer_state_dict" in loaded_dict:
+            self.adaptor_optimizer.load_state_dict(loaded_dict["adaptor_optimizer_state_dict"])
+        self.iteration = int(loaded_dict.get("ftnet_iteration", loaded_dict.get("iter", 0)))
+        self._set_rollout_latent()
+        return result
+
+
+class FTNetRunner(OnPolicyRunner):
+    """rsl-rl's OnPolicyRunner with FT-Net's adaptor phase, latent choice at inference, and export."""
+
+    def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu",
+                 adaptor_iterations: int = 0) -> None:
+        super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        self.adaptor_iterations = adaptor_iterations
+        self.logger.git_status_repos = []
+
+    @property
+    def is_ftnet(self) -> bool:
+        return isinstance(self.alg, FTNetPPO)
+
+    def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False) -> None:
+        super().learn(num_learning_iterations, init_at_random_ep_len)
+        if self.is_ftnet and self.alg.adaptor_schedule == "after" and self.adaptor_iterations > 0:
+            self.learn_adaptor(self.adaptor_iterations)
+
+    def learn_adaptor(self, iterations: int) -> None:
+        """Phase 2 of the RMA pipeline: the policy and E_theta frozen, rollouts driven by E_phi, E_phi regressed
+        on them. Logs ``Loss/adaptor`` and ``Loss/latent_gap`` after the PPO iterations."""
+        alg = self.alg
+        alg._raw_actor.latent_source = "adaptor"
+        obs = self.env.get_observations().to(self.device)
+        start = self.current_learning_iteration + 1
+        for it in range(start, start + iterations):
+            with torch.inference_mode():
+                for _ in range(self.cfg["num_steps_per_env"]):
+                    actions = alg.act(obs)
+                    obs, rewards, dones, extras = self.env.step(actions.to(self.env.device))
+                    obs, rewards, dones = obs.to(self.device), rewards.to(self.device), dones.to(self.device)
+                    alg.process_env_step(obs, rewards, dones, extras)
+            losses = alg.update_adaptor()
+            alg.storage.clear()
+            print(f"[ftnet] adaptor phase {it - start + 1}/{iterations}: loss {losses['adaptor']:.5f}, "
+                  f"latent gap {losses['latent_gap']:.4f}")
+            if self.logger.writer is not None:
+                self.logger.writer.add_scalar("Loss/adaptor", losses["adaptor"], it)
+                self.logger.writer.add_scalar("Loss/latent_gap", losses["latent_gap"], it)
+            self.current_learning_iteration = it
+        if self.logger.writer is not None:
+            self.save(os.path.join(self.logger.log_dir, f"model_{self.current_learning_iteration}.pt"))
+
+    def set_latent(self, source: str) -> None:
+        """Which latent the policy uses from now on: "encoder" or "adaptor" (FT-Net actors only)."""
+        if not self.is_ftnet:
+            raise ValueError("this policy has no latent: it is not an FT-Net actor")
+        self.alg.rollout_latent = source
+        self.alg._set_rollout_latent()
+
+    def export(self, path: str | Path) -> tuple[Path, Path]:
+        """Write E_phi + pi as TorchScript (policy.pt) and ONNX (policy.onnx), inputs (history, obs)."""
+        if not self.is_ftnet:
+            raise ValueError("export of (history, obs) -> actions needs an FT-Net actor")
+        path = Path(path)
+        path.mkdir(parents=True, exist_ok=True)
+        model = DeployPolicy(self.alg._raw_actor).to("cpu").eval()
+        hist = torch.zeros(1, model.adaptor.history_length, model.adaptor.obs_dim)
+        obs = torch.zeros(1, model.adaptor.obs_dim)
+        jit_path, onnx_path = path / "policy.pt", path / "policy.onnx"
+        torch.jit.script(model).save(str(jit_path))
+        torch.onnx.export(model, (hist, obs), str(onnx_path), input_names=["history", "obs"],
+                          output_names=["actions"], dynamic_axes={"history": {0: "batch"}, "obs": {0: "batch"},
+                                                                  "actions": {0: "batch"}}, opset_version=18,
+                          dynamo=False)
+        return jit_path, onnx_path
