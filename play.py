@@ -130,6 +130,7 @@ def main(argv: list[str] | None = None) -> dict:
     with torch.inference_mode():
         for i in range(args.steps):
             latent = actor.latent(obs)[0].tolist() if runner.is_ftnet else None  # the e that picks this action
+            alpha = env.motor_strength[0].tolist()  # the strengths in force during this step
             actions = policy(obs)
             obs, _, dones, extras = env.step(actions)
             # world 0 after the step (a fall resets the world: the record then shows the new episode)
@@ -147,7 +148,7 @@ def main(argv: list[str] | None = None) -> dict:
                 "joint_vel": env.dof_vel[0].tolist(),
                 "joint_torque": env.joint_torque[0].tolist(),
                 "actions": env.actions[0].tolist(),
-                "alpha": env.motor_strength[0].tolist(),
+                "alpha": alpha,
                 **({"latent": latent} if latent is not None else {}),
                 "terminated": terminated,
             }

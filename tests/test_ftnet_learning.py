@@ -1,0 +1,144 @@
+"""FT-Net learning on the CPU: latents, the adaptor regression, checkpoints with the adaptor, resume, export."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import play  # noqa: E402
+import train  # noqa: E402
+
+from ftnet.models import Adaptor, DeployPolicy, FTNetActor, PrivilegedEncoder  # noqa: E402
+
+
+def test_latent_shapes_and_the_papers_sizes():
+    enc = PrivilegedEncoder(211)
+    assert [m.out_features for m in enc.net if isinstance(m, torch.nn.Linear)] == [256, 128, 8]
+    ada = Adaptor(30, 49)
+    convs = [m for m in ada.conv if isinstance(m, torch.nn.Conv1d)]
+    assert [(c.in_channels, c.out_channels, c.kernel_size[0], c.stride[0]) for c in convs] == [
+        (32, 32, 9, 2), (32, 32, 5, 1), (32, 32, 5, 1)]
+    assert ada.head.in_features == 32 * 3  # time axis 30 -> 11 -> 7 -> 3
+    assert enc(torch.zeros(5, 211)).shape == (5, 8) and ada(torch.zeros(5, 30, 49)).shape == (5, 8)
+
+
+@pytest.fixture(scope="module")
+def ft_runner(ft_task):
+    """An FTNetRunner on 8 go1_ft worlds (flat ground for speed), with one collected rollout."""
+    from ftnet.env import Go1Env
+    from ftnet.runner import FTNetRunner
+
+    cfg = dataclasses.replace(ft_task.env, num_envs=8,
+                              terrain=dataclasses.replace(ft_task.env.terrain, kind="flat"))
+    env = Go1Env(cfg, "cpu")
+    torch.manual_seed(0)
+    runner = FTNetRunner(env, ft_task.train.to_rsl_rl(), log_dir=None, device="cpu")
+    obs = env.get_observations()
+    with torch.inference_mode():
+        for _ in range(runner.cfg["num_steps_per_env"]):
+            obs, r, d, ex = env.step(runner.alg.act(obs))
+            runner.alg.process_env_step(obs, r, d, ex)
+    return runner
+
+
+def test_history_group(ft_runner):
+    env = ft_runner.env
+    obs = env.get_observations()
+    assert obs["history"].shape == (8, 30, 49) and obs["privileged"].shape == (8, 211)
+    before = obs["policy"].clone()
+    with torch.inference_mode():  # as in rsl-rl's rollouts
+        obs2, _, dones, _ = env.step(torch.zeros(8, 12))
+    keep = ~dones
+    # row 0 of the new history is the previous o_t; the rest shifted by one
+    assert torch.equal(obs2["history"][keep, 0], before[keep])
+    assert torch.equal(obs2["history"][keep, 1:], obs["history"][keep, :-1])
+
+
+def test_adaptor_loss_falls_on_a_fixed_rollout(ft_runner):
+    alg = ft_runner.alg
+    alg.adaptor_epochs = 1
+    losses = [alg.update_adaptor()["adaptor"] for _ in range(30)]
+    assert losses[-1] < 0.5 * losses[0]
+    # the latent gap ||e_phi - e_theta|| is reported too, and E_theta is untouched by the regression
+    enc_before = [p.clone() for p in alg._raw_actor.encoder.parameters()]
+    out = alg.update_adaptor()
+    assert out["latent_gap"] > 0.0
+    assert all(torch.equal(a, b) for a, b in zip(enc_before, alg._raw_actor.encoder.parameters()))
+
+
+def test_latent_sources(ft_runner):
+    actor: FTNetActor = ft_runner.alg._raw_actor
+    obs = ft_runner.env.get_observations()
+    with torch.no_grad():
+        e_theta, e_phi = actor.encoder_latent(obs), actor.adaptor_latent(obs)
+        actor.latent_source = "adaptor"
+        assert torch.equal(actor.latent(obs), e_phi)
+        actor.latent_source = "mix"
+        actor.adaptor_prob = 0.0
+        assert torch.equal(actor.latent(obs), e_theta)
+        actor.adaptor_prob = 1.0
+        assert torch.equal(actor.latent(obs), e_phi)
+    ft_runner.set_latent("encoder")
+    assert actor.latent_source == "encoder"
+
+
+def test_export_matches_eager(ft_runner, tmp_path):
+    import onnxruntime as ort
+
+    jit_path, onnx_path = ft_runner.export(tmp_path)
+    actor = ft_runner.alg._raw_actor
+    ft_runner.set_latent("adaptor")
+    obs = ft_runner.env.get_observations()
+    with torch.no_grad():
+        eager = actor(obs)
+        hist, o = obs["history"], obs["policy"]
+        jit = torch.jit.load(str(jit_path))(hist, o)
+        onnx = ort.InferenceSession(str(onnx_path)).run(None, {"history": hist.numpy(), "obs": o.numpy()})[0]
+        deploy = DeployPolicy(actor)(hist, o)
+    assert torch.allclose(jit, eager, atol=1e-5) and torch.allclose(deploy, eager, atol=1e-5)
+    assert np.allclose(onnx, eager.numpy(), atol=1e-5)
+    ft_runner.set_latent("encoder")
+
+
+@pytest.fixture(scope="module")
+def ft_run(tmp_path_factory):
+    logdir = tmp_path_factory.mktemp("ftlogs")
+    d = train.main(["--task", "go1_ft", "--num_envs", "4", "--max_iterations", "2", "--device", "cpu",
+                    "--logdir", str(logdir), "--run_name", "ft"])
+    return d
+
+
+def test_checkpoint_holds_the_adaptor_and_resume_continues(ft_run):
+    ckpt = torch.load(ft_run / "model_1.pt", weights_only=False)
+    assert any(k.startswith("adaptor.") for k in ckpt["actor_state_dict"])
+    assert any(k.startswith("encoder.") for k in ckpt["actor_state_dict"])
+    assert ckpt["adaptor_optimizer_state_dict"]["state"]  # Adam has taken steps
+    d = train.main(["--task", "go1_ft", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu",
+                    "--logdir", str(ft_run.parents[1]), "--resume", "--load_run", ft_run.name, "--run_name", "r"])
+    new = torch.load(d / "model_2.pt", weights_only=False)  # iteration 2 follows the saved iteration 1
+    assert new["iter"] == 2
+    # the adaptor optimiser state was restored and stepped on (its step count grew)
+    step0 = next(iter(ckpt["adaptor_optimizer_state_dict"]["state"].values()))["step"]
+    step1 = next(iter(new["adaptor_optimizer_state_dict"]["state"].values()))["step"]
+    assert float(step1) > float(step0)
+
+
+def test_play_latent_and_export(ft_run, tmp_path):
+    out = tmp_path / "p.json"
+    play.main(["--task", "go1_ft", "--logdir", str(ft_run.parents[1]), "--load_run", ft_run.name, "--steps", "3",
+               "--fault", "FR_calf=0.0@0.02", "--json", str(out), "--export", str(tmp_path / "exp"),
+               "--device", "cpu"])
+    import json
+
+    recs = json.loads(out.read_text())["records"]
+    assert len(recs[0]["latent"]) == 8 and len(recs[0]["alpha"]) == 12
+    assert recs[0]["alpha"][2] == 1.0 and recs[-1]["alpha"][2] == 0.0  # FR_calf fails at t = 0.02 s
+    assert (tmp_path / "exp" / "policy.pt").is_file() and (tmp_path / "exp" / "policy.onnx").is_file()
