@@ -28,6 +28,8 @@ d = json.load(open(sys.argv[1]))
 keep = {k: round(v, 4) for k, v in d["final_20_iterations"].items() if "Monitor" in k or "Train/" in k}
 print("final 20 iterations:", json.dumps(keep))
 PY
-  cp "$run/model_$((ITERS - 1)).pt" "$OUT/${job}_model.pt"
+  [ "$job" = go1_ft ] && cp "$run/model_$((ITERS - 1)).pt" "$OUT/${job}_model.pt"
   gzip -f "$OUT/train_$job.log"
 done
+# at most 8 files come back from a device call: the logs travel as one archive
+(cd "$OUT" && tar -cf logs.tar $(ls bench.log train_*.log.gz 2>/dev/null) && rm -f bench.log train_*.log.gz)

@@ -133,3 +133,28 @@ def test_time_out_is_reported(env):
     assert env.max_episode_length == 1200  # 24 s at 50 Hz
     assert dones.all() and extras["time_outs"].all()
     _reset_all(env)
+
+
+def test_blown_up_world_is_reset_and_counted(flat_task):
+    """NaN injected into one world's qvel: that world is reset in the same step and counted; the other worlds
+    stay bit-identical to a twin env; rewards and observations stay finite."""
+    from conftest import make_env
+
+    a = make_env(flat_task, num_envs=4)
+    b = make_env(flat_task, num_envs=4)
+    act = 0.2 * torch.cos(torch.arange(48, dtype=torch.float32)).reshape(4, 12)
+    for _ in range(5):
+        a.step(act)
+        b.step(act)
+    a.sim.qvel[2, 7] = float("nan")
+    obs, rew, dones, extras = a.step(act)
+    b.step(act)
+    assert bool(dones[2]) and not bool(extras["time_outs"][2])
+    assert int(a.nonfinite_resets) == 1 and float(extras["log"]["Sim/nonfinite_resets"]) == 1.0
+    assert torch.isfinite(rew).all() and all(torch.isfinite(v).all() for v in obs.values())
+    assert torch.isfinite(a.sim.qpos).all() and a.episode_length_buf[2] == 0
+    keep = torch.tensor([0, 1, 3])
+    for _ in range(5):
+        a.step(act)
+        b.step(act)
+    assert torch.equal(a.sim.qpos[keep], b.sim.qpos[keep])

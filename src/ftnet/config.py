@@ -34,6 +34,9 @@ class SimCfg:
     """Contacts allocated per world (mujoco_warp pools them over all worlds)."""
     njmax: int = 80
     """Constraint rows allocated per world (4 per pyramidal contact, plus joint limits)."""
+    max_qvel: float = 1000.0
+    """A world whose state is not finite or whose |qvel| exceeds this (rad/s, m/s) is reset and counted
+    (``Sim/nonfinite_resets``): a physics blow-up does not end the run."""
     use_graph: bool = True
     """Run the decimated physics step as one captured graph (CUDA graph on GPU, warp's CPU capture on CPU)."""
 

@@ -135,6 +135,9 @@ class Go1Env(VecEnv):
         self.episode_length_buf = torch.zeros(n, device=dev, dtype=torch.long)
         self.terminated = torch.zeros(n, device=dev, dtype=torch.bool)
         self.time_outs = torch.zeros(n, device=dev, dtype=torch.bool)
+        self.blown_up = torch.zeros(n, device=dev, dtype=torch.bool)
+        self.nonfinite_resets = torch.zeros((), device=dev, dtype=torch.long)
+        """Worlds reset because their physics state went non-finite or exploded, since the env was made."""
 
         # zero-copy views of the simulator state
         self.base_pos = self.sim.qpos[:, 0:3]
@@ -185,13 +188,18 @@ class Go1Env(VecEnv):
         self.sim.step()
 
         self.episode_length_buf += 1
+        qpos, qvel = self.sim.qpos, self.sim.qvel
+        self.blown_up = ~(torch.isfinite(qpos).all(dim=1) & torch.isfinite(qvel).all(dim=1)) | (
+            qvel.abs().amax(dim=1) > self.cfg.sim.max_qvel
+        )
+        self.nonfinite_resets += self.blown_up.sum()
         self._refresh_state()
         com_vel = (self.com - self.last_com) / self.dt
         self.com_acc = (com_vel - self.com_vel) / self.dt
         self.com_vel, self.last_com = com_vel, self.com
         self._update_feet_air_time()
         self._check_termination()
-        rewards = self.reward_manager.compute(self)
+        rewards = self.reward_manager.compute(self, valid=~self.blown_up)
         dones = self.terminated | self.time_outs
         self._log_finished_episodes(dones)
         self._just_reset = torch.zeros_like(dones)
@@ -207,7 +215,7 @@ class Go1Env(VecEnv):
     def _check_termination(self) -> None:
         tilt_limit = -math.cos(self.cfg.termination.max_tilt)
         self.tilted = self.projected_gravity[:, 2] > tilt_limit
-        self.terminated = self.tilted | (self.body_contact & self.cfg.termination.body_contact)
+        self.terminated = self.tilted | (self.body_contact & self.cfg.termination.body_contact) | self.blown_up
         self.out_of_terrain = ~self.terrain.inside(self.base_pos[:, :2])
         # reaching the episode length or the terrain's border truncates the episode (bootstrapped, not a failure)
         ended = (self.episode_length_buf >= self.max_episode_length) | self.out_of_terrain
@@ -236,6 +244,7 @@ class Go1Env(VecEnv):
         for i, k in enumerate(self.TERMINATION_CAUSES):
             log[f"Episode_Termination/{k}"] = self._ep_termination_means[i]
         log["Sim/overflow_worlds"] = (self.sim.overflow != 0).sum().float()
+        log["Sim/nonfinite_resets"] = self.nonfinite_resets.float()
         self.extras["log"] = log
 
     # ------------------------------------------------------------------------------------------------------------

@@ -148,12 +148,16 @@ class RewardManager:
         self.monitor_sums = torch.zeros(num_envs, len(self.monitor_names), device=device)
         """Per-episode sum of each monitored term's raw value r_i."""
 
-    def compute(self, env: Go1Env) -> torch.Tensor:
-        """R_t = sum_i w_i dt r_i (num_envs,), clipped at zero if ``only_positive_rewards``."""
+    def compute(self, env: Go1Env, valid: torch.Tensor | None = None) -> torch.Tensor:
+        """R_t = sum_i w_i dt r_i (num_envs,), clipped at zero if ``only_positive_rewards``; worlds not ``valid``
+        (a blown-up physics state) get 0."""
         values = torch.stack([TERMS[n](env) * s for n, s in zip(self.names, self.scales)], dim=1)
+        if valid is not None:
+            values = torch.where(valid.unsqueeze(1), values, 0.0)
         self.episode_sums += values
         if self.monitor_names:
-            self.monitor_sums += torch.stack([TERMS[n](env) for n in self.monitor_names], dim=1)
+            mon = torch.stack([TERMS[n](env) for n in self.monitor_names], dim=1)
+            self.monitor_sums += mon if valid is None else torch.where(valid.unsqueeze(1), mon, 0.0)
         total = values.sum(dim=1)
         if self.cfg.only_positive_rewards:
             total = total.clamp(min=0.0)

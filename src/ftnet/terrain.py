@@ -93,6 +93,7 @@ class Terrain:
         """Terrain height (m) at world points xy (..., 2), bilinear in the grid; the edge value outside it."""
         if self.is_flat:
             return torch.zeros(xy.shape[:-1], device=xy.device)
+        xy = torch.nan_to_num(xy, nan=0.0, posinf=0.0, neginf=0.0)  # a blown-up world must not index outside
         fx = ((xy[..., 0] + self.half_x) / self.resolution).clamp(0.0, self.ncol - 1.000001)
         fy = ((xy[..., 1] + self.half_y) / self.resolution).clamp(0.0, self.nrow - 1.000001)
         j0, i0 = fx.floor().long(), fy.floor().long()
