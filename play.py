@@ -91,7 +91,7 @@ def main(argv: list[str] | None = None) -> dict:
 
     import torch
     from ftnet.env import Go1Env
-    from ftnet.runner import FTNetRunner
+    from ftnet.runner import CheckpointError, FTNetRunner
 
     cli.setup_torch(device)
     obs_cfg = dataclasses.replace(task.env.observations, add_noise=False)
@@ -101,11 +101,11 @@ def main(argv: list[str] | None = None) -> dict:
     if faults:  # scripted faults only: no random ones, healthy motors at strength 1
         env_cfg = dataclasses.replace(env_cfg, faults=dataclasses.replace(env_cfg.faults, enabled=True))
     env = Go1Env(env_cfg, device)
-    runner = FTNetRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device)
+    runner = FTNetRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device, task_name=task.name)
     try:
         runner.load(str(ckpt), map_location=device)
-    except (RuntimeError, KeyError) as e:
-        cli.fail(f"checkpoint {ckpt} does not fit task {task.name!r} ({type(e).__name__}: {str(e)[:200]})")
+    except CheckpointError as e:
+        cli.fail(str(e))
     if runner.is_ftnet:
         runner.set_latent(args.latent)
     if args.export:

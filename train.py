@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import shutil
 import statistics
 import sys
 import time
@@ -46,7 +47,7 @@ def main(argv: list[str] | None = None) -> Path:
 
     import torch
     from ftnet.env import Go1Env
-    from ftnet.runner import FTNetRunner
+    from ftnet.runner import CheckpointError, FTNetRunner
 
     cli.setup_torch(device)
     torch.manual_seed(seed)
@@ -71,9 +72,14 @@ def main(argv: list[str] | None = None) -> Path:
     print(f"[ftnet] {task.name}: {num_envs} worlds on {device}; physics graph ready in {env.sim.compile_time_s:.1f} s")
     adaptor = train_cfg.adaptor
     after = adaptor.after_iterations if adaptor is not None and adaptor.schedule == "after" else 0
-    runner = FTNetRunner(env, rsl_cfg, log_dir=str(log_dir), device=device, adaptor_iterations=after)
+    runner = FTNetRunner(env, rsl_cfg, log_dir=str(log_dir), device=device, adaptor_iterations=after,
+                         task_name=task.name)
     if resume_path is not None:
-        runner.load(str(resume_path), map_location=device)
+        try:
+            runner.load(str(resume_path), map_location=device)
+        except CheckpointError as e:
+            shutil.rmtree(log_dir, ignore_errors=True)  # no partial output for a failed start
+            cli.fail(str(e))
         runner.current_learning_iteration += 1  # continue after the saved iteration, not repeat it
         print(f"[ftnet] resumed from {resume_path} at iteration {runner.current_learning_iteration}")
     t_learn = time.perf_counter()

@@ -75,3 +75,35 @@ def test_bad_arguments_exit_2(tmp_path):
     assert r.returncode == 2 and "not found" in r.stderr
     r = _run("play.py", "--cmd", "1,2", "--device", "cpu")
     assert r.returncode == 2
+
+
+def test_corrupted_checkpoint_and_wrong_task_exit_2(run_dir, tmp_path):
+    import shutil
+
+    bad = tmp_path / "go1_flat" / "2026-01-01_00-00-00_bad"
+    bad.mkdir(parents=True)
+    (bad / "model_0.pt").write_bytes(b"not a checkpoint")
+    r = _run("play.py", "--logdir", str(tmp_path), "--load_run", bad.name, "--device", "cpu", "--steps", "1")
+    assert r.returncode == 2 and "model_0.pt is not a readable checkpoint" in r.stderr
+    # a go1_flat checkpoint given to go1_ft: the message names both tasks
+    other = tmp_path / "go1_ft" / run_dir.name
+    shutil.copytree(run_dir, other)
+    r = _run("play.py", "--task", "go1_ft", "--logdir", str(tmp_path), "--load_run", run_dir.name,
+             "--device", "cpu", "--steps", "1")
+    assert r.returncode == 2 and "trained on task 'go1_flat', not 'go1_ft'" in r.stderr
+
+
+def test_checkpoints_are_written_atomically_with_rng_state(run_dir):
+    assert not list(run_dir.glob("*.tmp"))
+    ckpt = torch.load(run_dir / "model_1.pt", weights_only=False)
+    assert ckpt["task"] == "go1_flat" and "env" in ckpt["rng"] and "torch" in ckpt["rng"]
+
+
+def test_same_seed_same_training(tmp_path):
+    """CPU determinism: two 2-iteration runs with the same seed end with identical weights (so identical losses)."""
+    dirs = [train.main(["--task", "go1_flat", "--num_envs", "4", "--max_iterations", "2", "--device", "cpu",
+                        "--seed", "7", "--logdir", str(tmp_path / f"l{i}")]) for i in range(2)]
+    a, b = (torch.load(d / "model_1.pt", weights_only=False)["actor_state_dict"] for d in dirs)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert json.loads((dirs[0] / "summary.json").read_text())["final_mean_reward"] == json.loads(
+        (dirs[1] / "summary.json").read_text())["final_mean_reward"]

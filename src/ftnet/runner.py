@@ -126,14 +126,60 @@ class FTNetPPO(PPO):
         return result
 
 
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be read, or does not belong to this task or model."""
+
+
 class FTNetRunner(OnPolicyRunner):
-    """rsl-rl's OnPolicyRunner with FT-Net's adaptor phase, latent choice at inference, and export."""
+    """rsl-rl's OnPolicyRunner with FT-Net's adaptor phase, latent choice at inference, export, and checkpoints
+    that are written atomically and carry the task name and the random-number state."""
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu",
-                 adaptor_iterations: int = 0) -> None:
+                 adaptor_iterations: int = 0, task_name: str | None = None) -> None:
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
         self.adaptor_iterations = adaptor_iterations
+        self.task_name = task_name
         self.logger.git_status_repos = []
+
+    # --- checkpoints ---------------------------------------------------------------------------------------------
+    def save(self, path: str, infos: dict | None = None) -> None:
+        """Write the checkpoint to a temporary file, then rename it: an interrupted save leaves no broken file."""
+        saved = self.alg.save()
+        saved["iter"] = self.current_learning_iteration
+        saved["infos"] = infos
+        saved["task"] = self.task_name
+        saved["rng"] = {"torch": torch.get_rng_state(), "env": self.env.generator.get_state()}
+        if torch.cuda.is_available():
+            saved["rng"]["cuda"] = torch.cuda.get_rng_state_all()
+        tmp = f"{path}.tmp"
+        torch.save(saved, tmp)
+        os.replace(tmp, path)
+        self.logger.save_model(path, self.current_learning_iteration)
+
+    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True,
+             map_location: str | None = None) -> dict:
+        """Load a checkpoint; raises CheckpointError naming the file when it is unreadable or from another task."""
+        try:
+            loaded = torch.load(path, weights_only=False, map_location=map_location)
+        except Exception as e:  # torch raises many kinds for a truncated or foreign file
+            raise CheckpointError(f"{path} is not a readable checkpoint ({type(e).__name__}: {e})") from None
+        if not isinstance(loaded, dict) or "actor_state_dict" not in loaded:
+            raise CheckpointError(f"{path} is not an ftnet/rsl-rl checkpoint (no actor_state_dict)")
+        if self.task_name and loaded.get("task") and loaded["task"] != self.task_name:
+            raise CheckpointError(f"{path} was trained on task {loaded['task']!r}, not {self.task_name!r}")
+        try:
+            if self.alg.load(loaded, load_cfg, strict):
+                self.current_learning_iteration = loaded["iter"]
+        except (RuntimeError, KeyError, ValueError) as e:
+            raise CheckpointError(f"{path} does not fit this task's model ({type(e).__name__}: {str(e)[:300]})") from None
+        rng = loaded.get("rng")
+        if rng and (load_cfg is None or load_cfg.get("iteration", True)):
+            torch.set_rng_state(rng["torch"])
+            if "cuda" in rng and torch.cuda.is_available() and len(rng["cuda"]) == torch.cuda.device_count():
+                torch.cuda.set_rng_state_all(rng["cuda"])
+            if rng["env"].device == self.env.generator.get_state().device:
+                self.env.generator.set_state(rng["env"])
+        return loaded["infos"]
 
     @property
     def is_ftnet(self) -> bool:
