@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import shutil
 import statistics
 import sys
@@ -31,17 +32,29 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--max_iterations", type=int, default=None, help="PPO iterations (default: the task's)")
     p.add_argument("--run_name", default="", help="suffix of the run directory name")
     p.add_argument("--resume", action="store_true", help="continue from --load_run / --checkpoint")
+    p.add_argument("--save_interval", type=int, default=None, help="iterations between checkpoints (task's: 50)")
+    p.add_argument("--distributed", action="store_true",
+                   help="multi-GPU under torchrun: one process per GPU (cuda:LOCAL_RANK), gradients all-reduced")
     return p.parse_args(argv)
 
 
 def main(argv: list[str] | None = None) -> Path:
     args = parse_args(argv)
     task = cli.resolve_task(args.task)
+    rank, world = int(os.environ.get("RANK", "0")), int(os.environ.get("WORLD_SIZE", "1"))
+    if args.distributed:
+        if world < 2:
+            cli.fail("--distributed needs torchrun with several processes (WORLD_SIZE > 1)")
+        args.device = f"cuda:{os.environ.get('LOCAL_RANK', '0')}"
+    elif world > 1:
+        cli.fail("several processes (WORLD_SIZE > 1) but no --distributed flag")
     device = cli.resolve_device(args.device)
     num_envs = cli.resolve_num_envs(args.num_envs, task, device)
     if args.max_iterations is not None and args.max_iterations < 1:
         cli.fail(f"--max_iterations must be at least 1, got {args.max_iterations}")
-    seed = task.env.seed if args.seed is None else args.seed
+    seed = (task.env.seed if args.seed is None else args.seed) + rank  # each GPU its own worlds and draws
+    if args.save_interval is not None and args.save_interval < 1:
+        cli.fail(f"--save_interval must be at least 1, got {args.save_interval}")
     exp_dir = cli.experiment_dir(args.logdir, task)
     resume_path = cli.resolve_checkpoint(cli.resolve_run(args.load_run, exp_dir), args.checkpoint) if args.resume else None
 
@@ -55,24 +68,30 @@ def main(argv: list[str] | None = None) -> Path:
     train_cfg = task.train
     if args.max_iterations is not None:
         train_cfg = dataclasses.replace(train_cfg, max_iterations=args.max_iterations)
+    if args.save_interval is not None:
+        train_cfg = dataclasses.replace(train_cfg, save_interval=args.save_interval)
     rsl_cfg = train_cfg.to_rsl_rl()
 
     stamp = datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
     log_dir = exp_dir / (f"{stamp}_{args.run_name}" if args.run_name else stamp)
-    log_dir.mkdir(parents=True, exist_ok=True)
-    with open(log_dir / "config.json", "w") as f:
-        json.dump(
-            {"task": task.name, "device": device, "env": to_dict(env_cfg), "train": to_dict(train_cfg),
-             "rsl_rl": rsl_cfg, "resumed_from": str(resume_path) if resume_path else None},
-            f, indent=2,
-        )
+    is_main = rank == 0  # under torchrun only rank 0 writes logs and checkpoints
+    if is_main:
+        log_dir.mkdir(parents=True, exist_ok=True)
+        with open(log_dir / "config.json", "w") as f:
+            json.dump(
+                {"task": task.name, "device": device, "world_size": world, "env": to_dict(env_cfg),
+                 "train": to_dict(train_cfg), "rsl_rl": rsl_cfg,
+                 "resumed_from": str(resume_path) if resume_path else None},
+                f, indent=2,
+            )
 
     t_start = time.perf_counter()
     env = Go1Env(env_cfg, device)
     print(f"[ftnet] {task.name}: {num_envs} worlds on {device}; physics graph ready in {env.sim.compile_time_s:.1f} s")
     adaptor = train_cfg.adaptor
     after = adaptor.after_iterations if adaptor is not None and adaptor.schedule == "after" else 0
-    runner = FTNetRunner(env, rsl_cfg, log_dir=str(log_dir), device=device, adaptor_iterations=after,
+    runner = FTNetRunner(env, rsl_cfg, log_dir=str(log_dir) if is_main else None, device=device,
+                         adaptor_iterations=after,
                          task_name=task.name)
     if resume_path is not None:
         try:
@@ -86,7 +105,7 @@ def main(argv: list[str] | None = None) -> Path:
     runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
     t_end = time.perf_counter()
 
-    steps = (train_cfg.max_iterations + after) * train_cfg.num_steps_per_env * num_envs
+    steps = (train_cfg.max_iterations + after) * train_cfg.num_steps_per_env * num_envs * world
     rewards = list(runner.logger.rewbuffer)
     lengths = list(runner.logger.lenbuffer)
     summary = {
@@ -94,6 +113,7 @@ def main(argv: list[str] | None = None) -> Path:
         "device": device,
         "card": torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu",
         "num_envs": num_envs,
+        "gpus": world,
         "iterations": train_cfg.max_iterations,
         "adaptor_only_iterations": after,
         "env_steps": steps,
@@ -104,6 +124,8 @@ def main(argv: list[str] | None = None) -> Path:
         "final_mean_episode_length": statistics.mean(lengths) if lengths else None,
         "date": datetime.now().strftime("%Y-%m-%d"),
     }
+    if not is_main:
+        return log_dir
     with open(log_dir / "summary.json", "w") as f:
         json.dump(summary, f, indent=2)
     print(f"[ftnet] done: {json.dumps(summary)}")

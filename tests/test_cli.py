@@ -107,3 +107,28 @@ def test_same_seed_same_training(tmp_path):
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert json.loads((dirs[0] / "summary.json").read_text())["final_mean_reward"] == json.loads(
         (dirs[1] / "summary.json").read_text())["final_mean_reward"]
+
+
+def test_killed_run_resumes_from_its_last_checkpoint(tmp_path):
+    """A training killed (SIGKILL) after its first checkpoints resumes from the last complete one."""
+    import signal
+    import time
+
+    logdir = tmp_path / "logs"
+    proc = subprocess.Popen([sys.executable, "train.py", "--num_envs", "4", "--max_iterations", "1000",
+                             "--save_interval", "1", "--device", "cpu", "--logdir", str(logdir),
+                             "--run_name", "killed"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 300
+        while time.time() < deadline and not list(logdir.glob("go1_flat/*_killed/model_2.pt")):
+            time.sleep(0.5)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    run = next(logdir.glob("go1_flat/*_killed"))
+    last = max(int(p.stem.split("_")[1]) for p in run.glob("model_*.pt"))
+    assert last >= 2
+    d = train.main(["--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--logdir", str(logdir),
+                    "--resume", "--load_run", run.name, "--run_name", "resumed"])
+    assert (d / f"model_{last + 1}.pt").is_file()
+    assert torch.load(d / f"model_{last + 1}.pt", weights_only=False)["iter"] == last + 1
