@@ -10,7 +10,7 @@ ITERS=${ITERS:-300}
 RUNS=${RUNS:-/root/runs}
 for job in "$@"; do
   if [ "$job" = bench ]; then
-    python3 -m ftnet.bench --tasks go1_flat go1_ft --num_envs 1024 4096 8192 --steps 100 --json "$OUT/bench_env.json" \
+    python3 -m ftnet.bench --tasks go1_flat go1_ft --num_envs ${BENCH_ENVS:-1024 4096 8192} --steps 100 --json "$OUT/bench_env.json" \
       > "$OUT/bench.log" 2>&1 || { tail -40 "$OUT/bench.log"; exit 1; }
     grep -E "^(task|go1_)" "$OUT/bench.log"
     continue
