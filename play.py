@@ -91,7 +91,7 @@ def main(argv: list[str] | None = None) -> dict:
 
     import torch
     from ftnet.env import Go1Env
-    from ftnet.runner import CheckpointError, FTNetRunner
+    from ftnet.runner import CheckpointError, load_policy
 
     cli.setup_torch(device)
     obs_cfg = dataclasses.replace(task.env.observations, add_noise=False)
@@ -101,19 +101,15 @@ def main(argv: list[str] | None = None) -> dict:
     if faults:  # scripted faults only: no random ones, healthy motors at strength 1
         env_cfg = dataclasses.replace(env_cfg, faults=dataclasses.replace(env_cfg.faults, enabled=True))
     env = Go1Env(env_cfg, device)
-    runner = FTNetRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device, task_name=task.name)
     try:
-        runner.load(str(ckpt), map_location=device)
+        runner, policy = load_policy(env, task, ckpt, device, args.latent)
     except CheckpointError as e:
         cli.fail(str(e))
-    if runner.is_ftnet:
-        runner.set_latent(args.latent)
     if args.export:
         if not runner.is_ftnet:
             cli.fail(f"--export needs an FT-Net policy (with the adaptor E_phi); task {task.name!r} has none")
         for path in runner.export(args.export):
             print(f"[ftnet] exported {path}")
-    policy = runner.get_inference_policy(device)
     actor = runner.alg.get_policy()
     print(f"[ftnet] playing {ckpt} on {device} ({num_envs} world(s), {args.steps} steps)")
     if cmd is not None:

@@ -169,6 +169,14 @@ class MotorFaults:
             self.fault_alpha[:, s.joint] = s.alpha
             self.fault_onset[:, s.joint] = int(round(s.onset_s / self.dt))
 
+    def set_scripted_per_world(self, alpha: torch.Tensor, onset_steps: torch.Tensor) -> None:
+        """Per-world scripted faults (evaluation): strengths ``alpha`` (N, 12) from policy step ``onset_steps``
+        (N, 12) on (NEVER: healthy), healthy strengths 1, kept over resets."""
+        self.scripted = True
+        self.healthy.fill_(1.0)
+        self.fault_alpha.copy_(alpha)
+        self.fault_onset.copy_(onset_steps)
+
     def apply(self, episode_length_buf: torch.Tensor) -> None:
         """Strengths in force at this policy step, written into the per-world gains and joint limits (Eq. 7, 9)."""
         active = episode_length_buf.unsqueeze(1) >= self.fault_onset

@@ -238,3 +238,15 @@ class FTNetRunner(OnPolicyRunner):
                                                                   "actions": {0: "batch"}}, opset_version=18,
                           dynamo=False)
         return jit_path, onnx_path
+
+
+def load_policy(env, task, checkpoint: str | Path, device: str, latent: str = "adaptor"):
+    """An FTNetRunner holding the checkpoint's policy for ``env``, and its deterministic inference policy.
+
+    FT-Net actors use ``latent`` ("adaptor": E_phi, deployable; "encoder": E_theta). Raises CheckpointError.
+    """
+    runner = FTNetRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device, task_name=task.name)
+    runner.load(str(checkpoint), map_location=device)
+    if runner.is_ftnet:
+        runner.set_latent(latent)
+    return runner, runner.get_inference_policy(device)

@@ -1,0 +1,90 @@
+"""From checkpoints to Table II: ``python -m ftnet.eval``.
+
+    python -m ftnet.eval --variant ftnet=go1_ft --variant drparam=go1_ft_drparam:RUN --out docs/results/table2
+
+Each ``--variant NAME=TASK[:RUN]`` is evaluated with the protocols of :mod:`ftnet.evaluation` (RUN: a run name or
+path under ``--logdir``, default the latest run of the task). Writes ``OUT.json``
+(``{"variants": {NAME: {"FD_0.3", "FD_0.1", "SsR", "DynR", "FTL", ...}}, "protocol": {...}}``, rates in percent)
+and ``OUT.md`` (a Markdown table). ``--quick`` shrinks every protocol (few trials, short horizons) for smoke tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from datetime import date
+from pathlib import Path
+
+from ftnet import cli
+from ftnet.evaluation import EvalCfg, evaluate
+
+QUICK = dict(fd_trials_per_leg=1, fd_timeout_s=1.0, ssr_trials=4, dyn_trials=4, onset_s=0.2, recovery_s=0.2,
+             hold_s=0.2, walk_s=0.4)
+
+
+def parse_variant(text: str) -> tuple[str, str, str | None]:
+    if "=" not in text:
+        cli.fail(f"--variant must be NAME=TASK[:RUN], got {text!r}")
+    name, rest = text.split("=", 1)
+    task, _, run = rest.partition(":")
+    return name, task, run or None
+
+
+def markdown_table(results: dict[str, dict], title: str) -> str:
+    head = ["variant", "FD alpha=0.3 [m]", "FD alpha=0.1 [m]", "SsR [%]", "DynR [%]", "FTL [%]"]
+    rows = [f"| {' | '.join(head)} |", f"|{'---|' * len(head)}"]
+    for name, r in results.items():
+        rows.append(f"| {name} | {r['FD_0.3']:.3f} | {r['FD_0.1']:.3f} | {r['SsR']:.1f} | {r['DynR']:.1f} | "
+                    f"{r['FTL']:.1f} |")
+    return f"### {title}\n\n" + "\n".join(rows) + "\n"
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--variant", action="append", required=True, metavar="NAME=TASK[:RUN]")
+    p.add_argument("--logdir", default="logs")
+    p.add_argument("--checkpoint", type=int, default=-1)
+    p.add_argument("--device", default=None)
+    p.add_argument("--latent", choices=("adaptor", "encoder"), default="adaptor")
+    p.add_argument("--out", required=True, help="output path without extension (.json and .md are written)")
+    p.add_argument("--title", default="Table II (simulation)")
+    p.add_argument("--quick", action="store_true", help="tiny protocols, for smoke tests only")
+    args = p.parse_args(argv)
+    device = cli.resolve_device(args.device)
+    cli.setup_torch(device)
+    cfg = EvalCfg(**QUICK) if args.quick else EvalCfg()
+    variants = [parse_variant(v) for v in args.variant]
+    resolved = []
+    for name, task_name, run in variants:  # check everything before the long part
+        task = cli.resolve_task(task_name)
+        ckpt = cli.resolve_checkpoint(cli.resolve_run(run, cli.experiment_dir(args.logdir, task)), args.checkpoint)
+        resolved.append((name, task, ckpt))
+
+    from ftnet.runner import CheckpointError, load_policy
+
+    results = {}
+    for name, task, ckpt in resolved:
+        def factory(env, task=task, ckpt=ckpt):
+            try:
+                return load_policy(env, task, ckpt, device, args.latent)[1]
+            except CheckpointError as e:
+                cli.fail(str(e))
+
+        print(f"[ftnet] evaluating {name}: {task.name} from {ckpt}")
+        r = evaluate(task, factory, device, cfg)
+        r["task"], r["checkpoint"] = task.name, str(ckpt)
+        results[name] = r
+        print(f"[ftnet] {name}: " + ", ".join(f"{k} {r[k]:.3f}" for k in ("FD_0.3", "FD_0.1", "SsR", "DynR", "FTL")))
+    out = {"date": date.today().isoformat(), "device": device, "latent": args.latent,
+           "protocol": dataclasses.asdict(cfg), "variants": results}
+    path = Path(args.out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.with_suffix(".json").write_text(json.dumps(out, indent=1))
+    path.with_suffix(".md").write_text(markdown_table(results, args.title))
+    print(markdown_table(results, args.title))
+    return out
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,177 @@
+"""Evaluation protocols of Table II (Sec. IV-E) in simulation: FD, SsR, DynR and FTL.
+
+Every protocol runs its trials as parallel worlds of one env, with per-world scripted faults, a nominal robot
+(no rigid-body randomisation, no observation noise), flat ground unless a terrain is given, and the start pose
+fixed (heading along world x, small joint noise so trials differ). The failure is on a calf joint, the joint the
+paper's experiments break (Figs. 6, 7); trials cycle over the four legs.
+
+* FD, final deviation [m]: partial failure alpha (0.3 and 0.1) from t = 0, command v_x = ``speed``; when the
+  robot has advanced ``distance`` (4 m) along world x (its initial local x axis), FD is its distance from the
+  world x axis, |y|. A trial that never gets there is measured at the end of its horizon; a fall ends the trial
+  where it happened (falls are counted). Mean over trials (5 per leg).
+* SsR, stand-still recovery success rate [%]: standing (zero command), complete failure (alpha = 0) at
+  ``onset_s``. Success: within ``recovery_s`` of the onset the trunk is upright again (height above the ground
+  >= ``min_height`` and tilt <= ``max_tilt``), no fall until the end of the trial, and upright at its end.
+* DynR, dynamic recovery success rate [%]: the same while walking at ``speed``.
+* FTL, fault-tolerant locomotion success rate [%]: a DynR trial that, after recovering, walks ``walk_s`` (10 s)
+  without falling at a mean forward speed of at least ``speed_share`` (50 %) of the command.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import torch
+
+from ftnet import go1
+from ftnet.faults import NEVER
+
+CALVES = tuple(go1.JOINT_NAMES.index(f"{leg}_calf") for leg in go1.LEGS)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EvalCfg:
+    """Protocol settings (defaults: the paper's where it gives them)."""
+
+    speed: float = 0.35
+    """Forward command (m/s), the paper's dynamic tests."""
+    distance: float = 4.0
+    """FD: distance walked along the initial heading (m)."""
+    fd_alphas: tuple[float, ...] = (0.3, 0.1)
+    fd_trials_per_leg: int = 5
+    fd_timeout_s: float = 30.0
+    ssr_trials: int = 64
+    """Stand-still trials (16 per leg)."""
+    dyn_trials: int = 64
+    onset_s: float = 2.0
+    """Failure onset in the recovery trials (s)."""
+    recovery_s: float = 3.0
+    """Time allowed to be upright again after the onset (s)."""
+    hold_s: float = 3.0
+    """SsR: time after the recovery window the robot must stay up (s)."""
+    walk_s: float = 10.0
+    """FTL: walking time after the recovery window (s)."""
+    speed_share: float = 0.5
+    min_height: float = 0.18
+    """Upright: trunk height above the ground (m) at least this..."""
+    max_tilt: float = 0.6
+    """...and tilt from vertical (rad) at most this."""
+    joint_noise: float = 0.05
+    seed: int = 0
+
+
+def make_eval_env(task, num_envs: int, device: str, cfg: EvalCfg, terrain=None):
+    """An env of ``task`` for evaluation: nominal robot, no noise, fixed start, scripted faults."""
+    from ftnet.env import Go1Env
+
+    env_cfg = task.env
+    env_cfg = dataclasses.replace(
+        env_cfg,
+        num_envs=num_envs,
+        seed=cfg.seed,
+        observations=dataclasses.replace(env_cfg.observations, add_noise=False),
+        init=dataclasses.replace(env_cfg.init, yaw_range=0.0, base_lin_vel=0.0, base_ang_vel=0.0,
+                                 joint_pos_noise=cfg.joint_noise),
+        terrain=terrain if terrain is not None else dataclasses.replace(env_cfg.terrain, kind="flat"),
+        faults=dataclasses.replace(env_cfg.faults, enabled=True),
+        domain_rand=dataclasses.replace(env_cfg.domain_rand, enabled=False),
+        termination=dataclasses.replace(env_cfg.termination, episode_length_s=1e6),
+    )
+    return Go1Env(env_cfg, device)
+
+
+def _script_calf_faults(env, alpha: float, onset_s: float) -> torch.Tensor:
+    """World k gets alpha on the calf of leg k % 4 from onset_s on; returns the failed joint per world."""
+    n = env.num_envs
+    joints = torch.tensor([CALVES[k % 4] for k in range(n)], device=env.device)
+    a = torch.ones(n, 12, device=env.device)
+    onset = torch.full((n, 12), NEVER, dtype=torch.long, device=env.device)
+    a[torch.arange(n), joints] = alpha
+    onset[torch.arange(n), joints] = int(round(onset_s / env.dt))
+    env.faults.set_scripted_per_world(a, onset)
+    return joints
+
+
+def _start(env, cmd: tuple[float, float, float]) -> None:
+    env.reset(torch.ones(env.num_envs, dtype=torch.bool, device=env.device))
+    env.set_commands(cmd)
+    env._apply_faults()
+    env._compute_observations()
+
+
+def final_deviation(env, policy, alpha: float, cfg: EvalCfg) -> dict:
+    """FD for partial failure ``alpha``: one trial per world (env.num_envs = 4 legs x trials per leg)."""
+    _script_calf_faults(env, alpha, 0.0)
+    _start(env, (cfg.speed, 0.0, 0.0))
+    n = env.num_envs
+    done = torch.zeros(n, dtype=torch.bool, device=env.device)
+    fell = torch.zeros_like(done)
+    fd = torch.zeros(n, device=env.device)
+    obs = env.get_observations()
+    with torch.inference_mode():
+        for _ in range(int(cfg.fd_timeout_s / env.dt)):
+            y_before = env.base_pos[:, 1].clone()
+            obs, _, dones, extras = env.step(policy(obs))
+            terminated = dones & ~extras["time_outs"]
+            arrived = (env.base_pos[:, 0] >= cfg.distance) & ~terminated
+            fd = torch.where(~done & arrived, env.base_pos[:, 1].abs(), fd)
+            fd = torch.where(~done & terminated, y_before.abs(), fd)
+            fell |= ~done & terminated
+            done |= arrived | terminated
+            if bool(done.all()):
+                break
+        fd = torch.where(done, fd, env.base_pos[:, 1].abs())
+    return {"alpha": alpha, "FD": fd.mean().item(), "per_trial": fd.tolist(), "falls": int(fell.sum()),
+            "arrived": int((done & ~fell).sum())}
+
+
+def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, walk_s: float) -> dict:
+    """Complete failure (alpha = 0) at ``onset_s``; per world: recovered (upright within ``recovery_s``, never
+    fell, upright at the end) and, over the ``walk_s`` after the recovery window, the mean forward speed."""
+    _script_calf_faults(env, 0.0, cfg.onset_s)
+    _start(env, cmd)
+    n, dt = env.num_envs, env.dt
+    onset, window_end = int(cfg.onset_s / dt), int((cfg.onset_s + cfg.recovery_s) / dt)
+    total = window_end + int(walk_s / dt)
+    got_up = torch.zeros(n, dtype=torch.bool, device=env.device)
+    fell = torch.zeros_like(got_up)
+    dist = torch.zeros(n, device=env.device)
+    obs = env.get_observations()
+    cos_tilt = torch.cos(torch.tensor(cfg.max_tilt))
+    with torch.inference_mode():
+        for k in range(1, total + 1):
+            obs, _, dones, extras = env.step(policy(obs))
+            fell |= dones & ~extras["time_outs"]
+            upright = (env.base_height >= cfg.min_height) & (-env.projected_gravity[:, 2] >= cos_tilt)
+            if onset <= k <= window_end:
+                got_up |= upright & ~fell
+            if k > window_end:
+                dist += env.base_lin_vel[:, 0] * dt
+        upright_end = upright
+    recovered = got_up & ~fell & upright_end
+    speed = dist / max(walk_s, dt)
+    return {"recovered": recovered, "mean_speed": speed, "fell": fell}
+
+
+def evaluate(task, policy_factory, device: str, cfg: EvalCfg = EvalCfg()) -> dict:
+    """All Table II metrics for one policy. ``policy_factory(env)`` returns the policy for an env."""
+    out: dict = {}
+    env = make_eval_env(task, 4 * cfg.fd_trials_per_leg, device, cfg)
+    policy = policy_factory(env)
+    for alpha in cfg.fd_alphas:
+        r = final_deviation(env, policy, alpha, cfg)
+        out[f"FD_{alpha}"] = r["FD"]
+        out[f"FD_{alpha}_detail"] = r
+    env = make_eval_env(task, cfg.ssr_trials, device, cfg)
+    policy = policy_factory(env)
+    ssr = recovery_trials(env, policy, (0.0, 0.0, 0.0), cfg, cfg.hold_s)
+    out["SsR"] = 100.0 * ssr["recovered"].float().mean().item()
+    env = make_eval_env(task, cfg.dyn_trials, device, cfg)
+    policy = policy_factory(env)
+    dyn = recovery_trials(env, policy, (cfg.speed, 0.0, 0.0), cfg, cfg.walk_s)
+    out["DynR"] = 100.0 * dyn["recovered"].float().mean().item()
+    ftl = dyn["recovered"] & (dyn["mean_speed"] >= cfg.speed_share * cfg.speed)
+    out["FTL"] = 100.0 * ftl.float().mean().item()
+    out["DynR_mean_speed_after"] = dyn["mean_speed"].mean().item()
+    return out

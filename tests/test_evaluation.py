@@ -1,0 +1,75 @@
+"""Table II metrics on scripted policies, against values known by construction; the table command end to end."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from ftnet.evaluation import EvalCfg, final_deviation, make_eval_env, recovery_trials
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+SMALL = EvalCfg(fd_trials_per_leg=1, fd_timeout_s=2.0, ssr_trials=4, dyn_trials=4, onset_s=0.5, recovery_s=1.0,
+                hold_s=0.5, walk_s=1.0)
+
+
+def still(env):
+    """Holds the default pose: never moves."""
+    return lambda obs: torch.zeros(env.num_envs, 12)
+
+
+def lie_down(env):
+    """Folds every leg (thighs forward to 1.6 rad, calves to -2.8 rad): the trunk ends on the ground."""
+    a = torch.zeros(env.num_envs, 12)
+    a[:, [1, 4, 7, 10]] = (1.6 - env.default_dof_pos[[1, 4, 7, 10]]) / 0.25
+    a[:, [2, 5, 8, 11]] = (-2.8 - env.default_dof_pos[[2, 5, 8, 11]]) / 0.25
+    return lambda obs: a
+
+
+@pytest.fixture(scope="module")
+def eval_env(ft_task):
+    return make_eval_env(ft_task, 4, "cpu", SMALL)
+
+
+def test_still_robot_has_no_deviation_and_no_locomotion(eval_env):
+    fd = final_deviation(eval_env, still(eval_env), 0.3, SMALL)
+    assert fd["arrived"] == 0 and fd["FD"] < 0.02  # it never walks, so it never drifts sideways
+    assert torch.allclose(eval_env.motor_strength[:, [2, 5, 8, 11]].diagonal(), torch.full((4,), 0.3))
+    dyn = recovery_trials(eval_env, still(eval_env), (SMALL.speed, 0.0, 0.0), SMALL, SMALL.walk_s)
+    ftl = dyn["recovered"] & (dyn["mean_speed"] >= SMALL.speed_share * SMALL.speed)
+    assert ftl.float().mean().item() == 0.0  # FTL 0 %
+    assert dyn["mean_speed"].abs().max() < 0.05
+
+
+def test_fallen_robot_never_recovers(eval_env):
+    ssr = recovery_trials(eval_env, lie_down(eval_env), (0.0, 0.0, 0.0), SMALL, SMALL.hold_s)
+    assert ssr["recovered"].float().mean().item() == 0.0  # SsR 0 %
+    assert torch.all(eval_env.base_height < SMALL.min_height)
+
+
+def test_each_trial_breaks_a_calf_of_its_leg(eval_env):
+    recovery_trials(eval_env, still(eval_env), (0.0, 0.0, 0.0), SMALL, 0.0)
+    s = eval_env.motor_strength
+    assert torch.equal(s[:, [2, 5, 8, 11]], torch.eye(4) * 0.0 + (1 - torch.eye(4)))  # world k: leg k's calf at 0
+
+
+def test_table_command_end_to_end(tmp_path):
+    import train
+    from ftnet import eval as ftnet_eval
+
+    logdir = tmp_path / "logs"
+    train.main(["--task", "go1_ft_drparam", "--num_envs", "4", "--max_iterations", "2", "--device", "cpu",
+                "--logdir", str(logdir)])
+    out = ftnet_eval.main(["--variant", "drparam=go1_ft_drparam", "--logdir", str(logdir), "--device", "cpu",
+                           "--out", str(tmp_path / "table2"), "--quick"])
+    data = json.loads((tmp_path / "table2.json").read_text())
+    row = data["variants"]["drparam"]
+    assert set(row) >= {"FD_0.3", "FD_0.1", "SsR", "DynR", "FTL"} and 0.0 <= row["SsR"] <= 100.0
+    md = (tmp_path / "table2.md").read_text()
+    assert "| drparam |" in md and "SsR [%]" in md
+    assert out["variants"]["drparam"]["task"] == "go1_ft_drparam"
