@@ -93,7 +93,7 @@ def test_latent_sources(ft_runner):
 def test_export_matches_eager(ft_runner, tmp_path):
     import onnxruntime as ort
 
-    jit_path, onnx_path = ft_runner.export(tmp_path)
+    jit_path, onnx_path, adaptor_path, actor_path = ft_runner.export(tmp_path)
     actor = ft_runner.alg._raw_actor
     ft_runner.set_latent("adaptor")
     obs = ft_runner.env.get_observations()
@@ -103,7 +103,9 @@ def test_export_matches_eager(ft_runner, tmp_path):
         jit = torch.jit.load(str(jit_path))(hist, o)
         onnx = ort.InferenceSession(str(onnx_path)).run(None, {"history": hist.numpy(), "obs": o.numpy()})[0]
         deploy = DeployPolicy(actor)(hist, o)
+        parts = torch.jit.load(str(actor_path))(o, torch.jit.load(str(adaptor_path))(hist))
     assert torch.allclose(jit, eager, atol=1e-5) and torch.allclose(deploy, eager, atol=1e-5)
+    assert torch.allclose(parts, eager, atol=1e-5)
     assert np.allclose(onnx, eager.numpy(), atol=1e-5)
     ft_runner.set_latent("encoder")
 

@@ -129,16 +129,27 @@ class FTNetActor(MLPModel):
         return torch.cat([o, self.latent(obs)], dim=-1)
 
 
-class DeployPolicy(nn.Module):
-    """E_phi + pi, deterministic: (history (B, N, 49), o_t (B, 49)) -> actions (B, 12). Exportable."""
+class ActorHead(nn.Module):
+    """pi alone, deterministic: (o_t (B, 49), e (B, 8)) -> actions (B, 12)."""
 
     def __init__(self, actor: FTNetActor) -> None:
         super().__init__()
-        self.adaptor = copy.deepcopy(actor.adaptor)
         self.obs_normalizer = copy.deepcopy(actor.obs_normalizer)
         self.mlp = copy.deepcopy(actor.mlp)
         self.head = actor.distribution.as_deterministic_output_module() if actor.distribution else nn.Identity()
 
+    def forward(self, obs: torch.Tensor, latent: torch.Tensor) -> torch.Tensor:
+        return self.head(self.mlp(torch.cat([self.obs_normalizer(obs), latent], dim=-1)))
+
+
+class DeployPolicy(nn.Module):
+    """E_phi + pi, deterministic: (history (B, N, 49), o_t (B, 49)) -> actions (B, 12). Exportable; its parts
+    ``adaptor`` and ``actor`` can run at different rates (the paper's multi-threaded deployment)."""
+
+    def __init__(self, actor: FTNetActor) -> None:
+        super().__init__()
+        self.adaptor = copy.deepcopy(actor.adaptor)
+        self.actor = ActorHead(actor)
+
     def forward(self, history: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
-        e = self.adaptor(history)
-        return self.head(self.mlp(torch.cat([self.obs_normalizer(obs), e], dim=-1)))
+        return self.actor(obs, self.adaptor(history))

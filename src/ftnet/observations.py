@@ -53,21 +53,41 @@ POLICY_SLICES = {
 """Where each quantity sits in o_t."""
 
 
-def policy_obs(env: Go1Env) -> torch.Tensor:
-    """o_t (num_envs, 49), scaled, before noise."""
-    c = env.cfg.observations
+def compose_policy_obs(
+    cfg: ObservationsCfg,
+    base_ang_vel: torch.Tensor,
+    projected_gravity: torch.Tensor,
+    commands: torch.Tensor,
+    dof_pos: torch.Tensor,
+    dof_vel: torch.Tensor,
+    last_actions: torch.Tensor,
+    foot_contact: torch.Tensor,
+    default_dof_pos: torch.Tensor,
+    command_scale: torch.Tensor,
+) -> torch.Tensor:
+    """o_t (B, 49) from its physical parts (base frame; absolute joint positions), scaled, before noise: the one
+    definition of o_t, used by the env and by the sim-to-sim runner. ``command_scale`` is
+    (lin_vel_scale, lin_vel_scale, ang_vel_scale), passed in (as ``default_dof_pos``) so that no constant is
+    copied to the device on every step."""
     return torch.cat(
         [
-            env.base_ang_vel * c.ang_vel_scale,
-            env.projected_gravity,
-            env.commands * env.command_scale,
-            (env.dof_pos - env.default_dof_pos) * c.dof_pos_scale,
-            env.dof_vel * c.dof_vel_scale,
-            env.actions,
-            env.foot_contact.float(),
+            base_ang_vel * cfg.ang_vel_scale,
+            projected_gravity,
+            commands * command_scale,
+            (dof_pos - default_dof_pos) * cfg.dof_pos_scale,
+            dof_vel * cfg.dof_vel_scale,
+            last_actions,
+            foot_contact.float(),
         ],
         dim=-1,
     )
+
+
+def policy_obs(env: Go1Env) -> torch.Tensor:
+    """o_t (num_envs, 49) of the env, scaled, before noise."""
+    return compose_policy_obs(env.cfg.observations, env.base_ang_vel, env.projected_gravity, env.commands,
+                              env.dof_pos, env.dof_vel, env.actions, env.foot_contact, env.default_dof_pos,
+                              env.command_scale)
 
 
 def critic_obs(env: Go1Env, o_t: torch.Tensor) -> torch.Tensor:

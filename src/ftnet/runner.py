@@ -222,8 +222,9 @@ class FTNetRunner(OnPolicyRunner):
         self.alg.rollout_latent = source
         self.alg._set_rollout_latent()
 
-    def export(self, path: str | Path) -> tuple[Path, Path]:
-        """Write E_phi + pi as TorchScript (policy.pt) and ONNX (policy.onnx), inputs (history, obs)."""
+    def export(self, path: str | Path) -> tuple[Path, ...]:
+        """Write E_phi + pi as TorchScript (policy.pt) and ONNX (policy.onnx), inputs (history, obs), and the two
+        parts as TorchScript, adaptor.pt (history -> e) and actor.pt ((obs, e) -> actions)."""
         if not self.is_ftnet:
             raise ValueError("export of (history, obs) -> actions needs an FT-Net actor")
         path = Path(path)
@@ -233,11 +234,13 @@ class FTNetRunner(OnPolicyRunner):
         obs = torch.zeros(1, model.adaptor.obs_dim)
         jit_path, onnx_path = path / "policy.pt", path / "policy.onnx"
         torch.jit.script(model).save(str(jit_path))
+        torch.jit.script(model.adaptor).save(str(path / "adaptor.pt"))
+        torch.jit.script(model.actor).save(str(path / "actor.pt"))
         torch.onnx.export(model, (hist, obs), str(onnx_path), input_names=["history", "obs"],
                           output_names=["actions"], dynamic_axes={"history": {0: "batch"}, "obs": {0: "batch"},
                                                                   "actions": {0: "batch"}}, opset_version=18,
                           dynamo=False)
-        return jit_path, onnx_path
+        return jit_path, onnx_path, path / "adaptor.pt", path / "actor.pt"
 
 
 def load_policy(env, task, checkpoint: str | Path, device: str, latent: str = "adaptor"):

@@ -1,0 +1,188 @@
+"""Sim-to-sim: an exported FT-Net policy (adaptor.pt + actor.pt) driven in MuJoCo's C engine on the CPU.
+
+    python -m ftnet.sim2sim --export DIR [--task go1_ft] [--cmd 0.35,0,0] [--fault FR_calf=0.0@5] [--seconds 20]
+                            [--adaptor_every 2] [--trials 16] [--json out.json]
+
+The same scene (``robots/go1/go1.xml`` plus the task's ground) is stepped with ``mujoco.mj_step`` at dt = 0.005,
+the policy at 50 Hz (4 physics steps per action), observations built by the env's own definition of o_t
+(:func:`ftnet.observations.compose_policy_obs`) from MuJoCo's state and touch sensors. The adaptor can run at a
+lower rate than the policy (``--adaptor_every k``: e_phi refreshed every k policy steps), as in the paper's
+multi-threaded deployment (Fig. 2). A fault scales the failed motor's gains (Eq. 7) from its onset and applies
+constraint C (Eq. 9) by the joint range, as in training. With ``--trials`` it reports SsR (zero command) and FTL
+(walking command) over trials cycling the failure over the four calves, with the criteria of
+:mod:`ftnet.evaluation`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import torch
+
+from ftnet import cli, go1
+from ftnet.evaluation import CALVES, EvalCfg
+from ftnet.faults import FaultCfg, FaultSpec, parse_fault_spec
+from ftnet.observations import compose_policy_obs
+from ftnet.scene import build_scene
+from ftnet.terrain import Terrain
+
+
+class Sim2Sim:
+    """One Go1 in MuJoCo C, driven by an exported adaptor + actor."""
+
+    def __init__(self, export_dir: str | Path, task, adaptor_every: int = 1, seed: int = 0) -> None:
+        export_dir = Path(export_dir)
+        self.adaptor = torch.jit.load(str(export_dir / "adaptor.pt"))
+        self.actor = torch.jit.load(str(export_dir / "actor.pt"))
+        self.cfg = task.env
+        self.obs_cfg = task.env.observations
+        self.faults_cfg: FaultCfg = task.env.faults
+        self.history_length = self.obs_cfg.history_length or 30
+        self.adaptor_every = max(1, int(adaptor_every))
+        self.model = build_scene(Terrain(task.env.terrain))
+        self.data = mujoco.MjData(self.model)
+        self.decimation = task.env.sim.decimation
+        self.dt = self.model.opt.timestep * self.decimation
+        self.rng = np.random.default_rng(seed)
+        m = self.model
+        self._gain0 = m.actuator_gainprm[:, 0].copy()
+        self._bias0 = m.actuator_biasprm[:, :3].copy()
+        self._force0 = m.actuator_forcerange.copy()
+        self._calf_jnt = [m.joint(f"{go1.JOINT_NAMES[j]}_joint").id for j in go1.CALF_JOINTS]
+        self._range0 = m.jnt_range.copy()
+        adr = {m.sensor(i).name: int(m.sensor_adr[i]) for i in range(m.nsensor)}
+        self._foot_adr = [adr[s] for s in go1.FOOT_TOUCH_SENSORS]
+        self.default = torch.tensor(go1.DEFAULT_JOINT_POS)
+        oc = self.obs_cfg
+        self.command_scale = torch.tensor([oc.lin_vel_scale, oc.lin_vel_scale, oc.ang_vel_scale])
+
+    def set_strength(self, strength: np.ndarray) -> None:
+        """Motor strengths (12,) into the actuators (Eq. 7) and constraint C on weak calves (Eq. 9)."""
+        m = self.model
+        m.actuator_gainprm[:, 0] = strength * self._gain0
+        m.actuator_biasprm[:, :3] = strength[:, None] * self._bias0
+        m.actuator_forcerange[:] = strength[:, None] * self._force0
+        m.jnt_range[:] = self._range0
+        for k, j in enumerate(go1.CALF_JOINTS):
+            if strength[j] < self.faults_cfg.s_thres:
+                m.jnt_range[self._calf_jnt[k], 0] = -self.faults_cfg.calf_limit
+
+    def observe(self, cmd: torch.Tensor, last_action: torch.Tensor) -> torch.Tensor:
+        d = self.data
+        q = torch.as_tensor(d.qpos, dtype=torch.float32)
+        qd = torch.as_tensor(d.qvel, dtype=torch.float32)
+        w, x, y, z = q[3:7].tolist()
+        # gravity (0, 0, -1) in the base frame: minus the third row of R(q)
+        g = -torch.tensor([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
+        contact = torch.as_tensor(d.sensordata[self._foot_adr] > self.obs_cfg.contact_threshold)
+        o = compose_policy_obs(self.obs_cfg, qd[3:6], g, cmd, q[7:19], qd[6:18], last_action, contact,
+                               self.default, self.command_scale)
+        return torch.clamp(o, -self.obs_cfg.clip, self.obs_cfg.clip)
+
+    def run(self, seconds: float, cmd: tuple[float, float, float], faults: list[FaultSpec]) -> list[dict]:
+        """One trial from the standing pose; a record per policy step."""
+        m, d = self.model, self.data
+        mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+        d.qpos[7:19] += self.rng.uniform(-0.05, 0.05, 12)
+        mujoco.mj_forward(m, d)
+        cmd_t = torch.tensor(cmd, dtype=torch.float32)
+        action = torch.zeros(12)
+        history = None
+        latent = None
+        records = []
+        tilt_limit = self.cfg.termination.max_tilt
+        with torch.inference_mode():
+            for k in range(int(seconds / self.dt)):
+                strength = np.ones(12)
+                for f in faults:
+                    if k >= round(f.onset_s / self.dt):
+                        strength[f.joint] = f.alpha
+                self.set_strength(strength)
+                o = self.observe(cmd_t, action)
+                if history is None:
+                    history = o.expand(self.history_length, -1).clone()
+                if latent is None or k % self.adaptor_every == 0:
+                    latent = self.adaptor(history.unsqueeze(0))
+                action = self.actor(o.unsqueeze(0), latent)[0]
+                history = torch.cat([o.unsqueeze(0), history[:-1]])  # o_t becomes o_{t-1} for the next step
+                d.ctrl[:] = (self.default + self.cfg.action_scale * action).numpy()
+                for _ in range(self.decimation):
+                    mujoco.mj_step(m, d)
+                w, x, y, z = d.qpos[3:7]
+                up = 1 - 2 * (x * x + y * y)
+                v_body = np.array(d.qvel[0:3])
+                yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+                vx = math.cos(yaw) * v_body[0] + math.sin(yaw) * v_body[1]
+                records.append({"t": (k + 1) * self.dt, "height": float(d.qpos[2]), "up": float(up), "vx": vx,
+                                "fell": bool(up < math.cos(tilt_limit)), "alpha": strength.tolist()})
+                if records[-1]["fell"]:
+                    break
+        return records
+
+
+def trial_outcome(records: list[dict], cfg: EvalCfg, walk_s: float) -> tuple[bool, float]:
+    """(recovered, mean forward speed after the recovery window) with the criteria of ftnet.evaluation."""
+    onset, end = cfg.onset_s, cfg.onset_s + cfg.recovery_s
+    fell = any(r["fell"] for r in records)
+    ok = lambda r: r["height"] >= cfg.min_height and r["up"] >= math.cos(cfg.max_tilt)  # noqa: E731
+    got_up = any(ok(r) for r in records if onset <= r["t"] <= end + 1e-9)
+    after = [r["vx"] for r in records if r["t"] > end]
+    complete = records and records[-1]["t"] >= end + walk_s - 1e-6
+    recovered = bool(got_up and not fell and complete and ok(records[-1]))
+    return recovered, (sum(after) / len(after) if after else 0.0)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--export", required=True, help="directory written by play.py --export")
+    p.add_argument("--task", default="go1_ft")
+    p.add_argument("--cmd", default="0.35,0,0")
+    p.add_argument("--fault", action="append", default=[])
+    p.add_argument("--seconds", type=float, default=20.0)
+    p.add_argument("--adaptor_every", type=int, default=1, help="refresh e_phi every k policy steps")
+    p.add_argument("--trials", type=int, default=0, help="SsR and FTL over this many trials each (0: one run)")
+    p.add_argument("--json", default=None)
+    args = p.parse_args(argv)
+    task = cli.resolve_task(args.task)
+    try:
+        cmd = tuple(float(v) for v in args.cmd.split(","))
+        assert len(cmd) == 3
+    except (ValueError, AssertionError):
+        cli.fail(f"--cmd must be vx,vy,wz, got {args.cmd!r}")
+    try:
+        faults = [parse_fault_spec(f) for f in args.fault]
+    except ValueError as e:
+        cli.fail(f"--fault: {e}")
+    if not (Path(args.export) / "adaptor.pt").is_file():
+        cli.fail(f"{args.export} has no adaptor.pt / actor.pt: write them with play.py --export DIR")
+    torch.set_num_threads(1)
+    runner = Sim2Sim(args.export, task, args.adaptor_every)
+    out: dict = {"task": task.name, "export": str(args.export), "adaptor_every": args.adaptor_every}
+    if args.trials > 0:
+        cfg = EvalCfg()
+        ssr, ftl = [], []
+        for i in range(args.trials):
+            spec = [FaultSpec(CALVES[i % 4], 0.0, cfg.onset_s)]
+            rec = runner.run(cfg.onset_s + cfg.recovery_s + cfg.hold_s, (0.0, 0.0, 0.0), spec)
+            ssr.append(trial_outcome(rec, cfg, cfg.hold_s)[0])
+            rec = runner.run(cfg.onset_s + cfg.recovery_s + cfg.walk_s, (cfg.speed, 0.0, 0.0), spec)
+            ok, speed = trial_outcome(rec, cfg, cfg.walk_s)
+            ftl.append(ok and speed >= cfg.speed_share * cfg.speed)
+        out.update(SsR=100.0 * sum(ssr) / len(ssr), FTL=100.0 * sum(ftl) / len(ftl), trials=args.trials)
+    else:
+        rec = runner.run(args.seconds, cmd, faults)
+        out.update(records=rec, fell=any(r["fell"] for r in rec),
+                   mean_vx=sum(r["vx"] for r in rec) / max(1, len(rec)))
+    print(json.dumps({k: v for k, v in out.items() if k != "records"}))
+    if args.json:
+        Path(args.json).write_text(json.dumps(out))
+    return out
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,62 @@
+"""Sim-to-sim in MuJoCo's C engine: the same o_t as the env for the same state; faults; the trial metrics."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import pytest
+import torch
+
+from ftnet.faults import FaultSpec
+from ftnet.sim2sim import Sim2Sim, main
+
+
+@pytest.fixture(scope="module")
+def exported(ft_task, tmp_path_factory):
+    from ftnet.env import Go1Env
+    from ftnet.runner import FTNetRunner
+
+    cfg = dataclasses.replace(ft_task.env, num_envs=2, terrain=dataclasses.replace(ft_task.env.terrain, kind="flat"),
+                              observations=dataclasses.replace(ft_task.env.observations, add_noise=False))
+    env = Go1Env(cfg, "cpu")
+    runner = FTNetRunner(env, ft_task.train.to_rsl_rl(), log_dir=None, device="cpu", task_name="go1_ft")
+    d = tmp_path_factory.mktemp("export")
+    runner.export(d)
+    return env, d
+
+
+def test_same_observation_as_the_env(exported, ft_task):
+    env, d = exported
+    flat = dataclasses.replace(ft_task, env=dataclasses.replace(
+        ft_task.env, terrain=dataclasses.replace(ft_task.env.terrain, kind="flat")))
+    s2s = Sim2Sim(d, flat)
+    with torch.inference_mode():
+        env.step(0.3 * torch.ones(2, 12))
+    env.sim.forward()  # contacts and sensors at the current state in both engines
+    env._refresh_state()
+    env._compute_observations()
+    s2s.data.qpos[:] = env.sim.qpos[0].double().numpy()
+    s2s.data.qvel[:] = env.sim.qvel[0].double().numpy()
+    mujoco.mj_forward(s2s.model, s2s.data)
+    o_c = s2s.observe(env.commands[0], env.actions[0])
+    o_w = env.get_observations()["policy"][0]
+    assert torch.allclose(o_c[:45], o_w[:45], atol=1e-4)  # all but the contact booleans
+    # contact booleans from touch sensors agree where the force is not near the 1 N threshold
+    f = env.foot_force[0]
+    clear = (f - 1.0).abs() > 0.5
+    assert torch.equal(o_c[45:][clear], o_w[45:][clear])
+
+
+def test_fault_and_adaptor_rate(exported, ft_task):
+    _, d = exported
+    s2s = Sim2Sim(d, ft_task, adaptor_every=2)
+    rec = s2s.run(0.3, (0.0, 0.0, 0.0), [FaultSpec(2, 0.0, 0.1)])
+    assert rec[0]["alpha"][2] == 1.0 and rec[-1]["alpha"][2] == 0.0  # onset at 0.1 s = policy step 5
+    assert s2s.model.actuator_gainprm[2, 0] == 0.0 and s2s.model.jnt_range[s2s._calf_jnt[0], 0] == -2.1
+
+
+def test_cli_trials(exported, tmp_path):
+    _, d = exported
+    out = main(["--export", str(d), "--trials", "1", "--json", str(tmp_path / "s.json")])
+    assert 0.0 <= out["SsR"] <= 100.0 and 0.0 <= out["FTL"] <= 100.0 and out["trials"] == 1
