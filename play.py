@@ -46,6 +46,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="FT-Net policies: the latent from the adaptor E_phi (deployable, default) or E_theta")
     p.add_argument("--export", default=None, metavar="DIR",
                    help="FT-Net policies: write E_phi + pi as DIR/policy.pt (TorchScript) and DIR/policy.onnx")
+    p.add_argument("--plot", default=None, metavar="DIR",
+                   help="write DIR/velocity.png (Fig. 6 style) and DIR/gait.png (Fig. 7 style) for world 0")
     p.add_argument("--fault", action="append", default=[], metavar="JOINT=ALPHA[@SECONDS]",
                    help="motor fault, e.g. FR_calf=0.0@2.5 (alpha 0 from t = 2.5 s); repeatable; "
                         "FR_calf=0.2 acts from t = 0")
@@ -176,6 +178,14 @@ def main(argv: list[str] | None = None) -> dict:
         summary["mean_vx_after_fault"] = sum(after) / len(after) if after else None
         summary["fell_after_fault"] = any(r["terminated"] for r in records if r["t"] >= onset)
     print(f"[ftnet] play summary: {json.dumps(summary)}")
+    if args.plot:
+        from ftnet.plots import gait_plot, velocity_plot
+
+        Path(args.plot).mkdir(parents=True, exist_ok=True)
+        label = f"{task.name}, " + (", ".join(args.fault) if args.fault else "no fault")
+        for path in (velocity_plot(records, Path(args.plot) / "velocity.png", label),
+                     gait_plot(records, Path(args.plot) / "gait.png", label)):
+            print(f"[ftnet] plot written to {path}")
     if args.json:
         out = {"task": task.name, "dt": env.dt, "joint_names": list(go1.JOINT_NAMES), "summary": summary,
                "records": records}

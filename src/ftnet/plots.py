@@ -1,0 +1,80 @@
+"""Figures from a play.py trajectory: Fig. 6 (velocity tracking through a failure) and Fig. 7 (gait diagram).
+
+Both read the record list that ``play.py --json`` writes (t, cmd, base_lin_vel, contacts, alpha) and write PNGs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ftnet import go1
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _onsets(records: list[dict]) -> list[tuple[float, str]]:
+    """(time, joint name) where a motor strength first drops below 1."""
+    out, seen = [], set()
+    for r in records:
+        for j, a in enumerate(r.get("alpha", [])):
+            if a < 1.0 and j not in seen:
+                seen.add(j)
+                out.append((r["t"], f"{go1.JOINT_NAMES[j]} alpha={a:.2f}"))
+    return out
+
+
+def velocity_plot(records: list[dict], path: str | Path, title: str = "") -> Path:
+    """Fig. 6 style: commanded and measured forward velocity (base frame) over time, failure onsets marked."""
+    plt = _pyplot()
+    t = [r["t"] for r in records]
+    fig, ax = plt.subplots(figsize=(8, 3))
+    ax.plot(t, [r["base_lin_vel"][0] for r in records], label="measured v_x", lw=1.2)
+    ax.plot(t, [r["cmd"][0] for r in records], "--", label="commanded v_x", lw=1.2)
+    for ts, name in _onsets(records):
+        ax.axvline(ts, color="r", lw=1)
+        ax.text(ts, ax.get_ylim()[1], f" {name}", color="r", va="top", fontsize=8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("v_x [m/s]")
+    ax.set_title(title or "velocity tracking through a failure")
+    ax.legend(loc="lower left", fontsize=8)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def gait_plot(records: list[dict], path: str | Path, title: str = "") -> Path:
+    """Fig. 7 style: foot contacts (FR, FL, RR, RL) over time as bars, failure onsets marked."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 2.2))
+    dt = records[1]["t"] - records[0]["t"] if len(records) > 1 else 0.02
+    for i, leg in enumerate(go1.LEGS):
+        spans, start = [], None
+        for r in records:
+            on = bool(r["contacts"][i])
+            if on and start is None:
+                start = r["t"] - dt
+            if not on and start is not None:
+                spans.append((start, r["t"] - dt - start))
+                start = None
+        if start is not None:
+            spans.append((start, records[-1]["t"] - start))
+        ax.broken_barh(spans, (3 - i - 0.4, 0.8), color="k")
+    for ts, _ in _onsets(records):
+        ax.axvline(ts, color="r", lw=1)
+    ax.set_yticks(range(4), list(reversed(go1.LEGS)))
+    ax.set_xlabel("t [s]")
+    ax.set_title(title or "foot contacts")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
