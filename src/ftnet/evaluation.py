@@ -20,6 +20,7 @@ paper's experiments break (Figs. 6, 7); trials cycle over the four legs.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import torch
@@ -138,7 +139,7 @@ def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, 
     fell = torch.zeros_like(got_up)
     dist = torch.zeros(n, device=env.device)
     obs = env.get_observations()
-    cos_tilt = torch.cos(torch.tensor(cfg.max_tilt))
+    cos_tilt = math.cos(cfg.max_tilt)
     with torch.inference_mode():
         for k in range(1, total + 1):
             obs, _, dones, extras = env.step(policy(obs))

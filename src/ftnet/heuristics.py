@@ -8,6 +8,8 @@ and by the benchmark variant ``gcpo`` (:func:`zmp`).
 
 from __future__ import annotations
 
+import functools
+
 import torch
 
 GRAVITY = 9.81
@@ -49,6 +51,14 @@ _PAIRS = [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]
 _OTHERS = [[k for k in range(4) if k not in p] for p in _PAIRS]
 
 
+@functools.lru_cache(maxsize=None)
+def _pair_indices(device: torch.device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(i, j, others) index tensors of the six foot pairs, made once per device (no copy in the hot path)."""
+    i = torch.tensor([p[0] for p in _PAIRS], device=device)
+    j = torch.tensor([p[1] for p in _PAIRS], device=device)
+    return i, j, torch.tensor(_OTHERS, device=device)
+
+
 def support_polygon_distance(com_xy: torch.Tensor, foot_xy: torch.Tensor, in_contact: torch.Tensor) -> torch.Tensor:
     """Eqs. 5-6: the penalty max_i |d_i| over the edges of the support polygon, (B,).
 
@@ -65,9 +75,7 @@ def support_polygon_distance(com_xy: torch.Tensor, foot_xy: torch.Tensor, in_con
     com_xy = com_xy[..., :2]
     n_contact = in_contact.sum(dim=1)
     loaded = torch.where((n_contact == 0).unsqueeze(1), torch.ones_like(in_contact), in_contact).bool()
-    i = torch.tensor([p[0] for p in _PAIRS], device=foot_xy.device)
-    j = torch.tensor([p[1] for p in _PAIRS], device=foot_xy.device)
-    k = torch.tensor(_OTHERS, device=foot_xy.device)  # (6, 2)
+    i, j, k = _pair_indices(foot_xy.device)  # k: (6, 2), the other two feet of each pair
     ci, cj = foot_xy[:, i], foot_xy[:, j]  # (B, 6, 2)
     edge = cj - ci
     ck = foot_xy[:, k]  # (B, 6, 2, 2)
