@@ -8,6 +8,7 @@ Per task and world count it measures, on one device, in env steps per second at 
   (the ceiling for that task's scene: same terrain, per-world gains where the task has faults);
 * ``env_steps_per_s``: ``env.step()`` with random actions (physics plus the env's post-processing);
 * ``train_steps_per_s`` (with ``--train_iterations``): rsl-rl iterations of collection and PPO update;
+* ``ppo_only_ms_per_iter`` (with ``--ppo_only_iterations``): rsl-rl's loop with a trivial env (no physics);
 
 plus the GPU memory in use and the first-step compile time. Nothing here is asserted: it prints and writes JSON.
 """
@@ -46,6 +47,46 @@ def _rate(fn, n: int, num_envs: int, device: str) -> float:
         fn()
     _sync(device)
     return n * num_envs / (time.perf_counter() - t0)
+
+
+class TrivialEnv:
+    """A VecEnv with no physics (random observations, rewards and rare dones) for timing rsl-rl's PPO loop alone."""
+
+    def __init__(self, num_envs: int, device: str) -> None:
+        from ftnet.observations import CRITIC_DIM, POLICY_DIM
+
+        self.num_envs, self.num_actions, self.device = num_envs, 12, device
+        self.max_episode_length = 1200
+        self.episode_length_buf = torch.zeros(num_envs, dtype=torch.long, device=device)
+        self.cfg = {}
+        self._dims = {"policy": POLICY_DIM, "critic": CRITIC_DIM}
+
+    def get_observations(self):
+        from tensordict import TensorDict
+
+        return TensorDict({k: torch.randn(self.num_envs, d, device=self.device) for k, d in self._dims.items()},
+                          batch_size=[self.num_envs], device=self.device)
+
+    def step(self, actions):
+        dones = torch.rand(self.num_envs, device=self.device) < 1.0 / 1200
+        extras = {"time_outs": torch.zeros_like(dones), "log": {}}
+        return self.get_observations(), torch.randn(self.num_envs, device=self.device), dones, extras
+
+
+def bench_ppo_only(num_envs: int, device: str, iterations: int) -> float:
+    """ms per rsl-rl iteration (24 steps of act/store, 5 epochs x 4 mini-batches) with the trivial env."""
+    from rsl_rl.runners import OnPolicyRunner
+
+    from ftnet.registry import load_task
+
+    runner = OnPolicyRunner(TrivialEnv(num_envs, device), load_task("go1_flat").train.to_rsl_rl(), log_dir=None,
+                            device=device)
+    runner.learn(2)
+    _sync(device)
+    t0 = time.perf_counter()
+    runner.learn(iterations)
+    _sync(device)
+    return 1000.0 * (time.perf_counter() - t0) / iterations
 
 
 def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_iterations: int) -> dict:
@@ -108,6 +149,8 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--num_envs", nargs="+", type=int, default=[1024, 4096, 8192])
     p.add_argument("--steps", type=int, default=200, help="timed policy steps per measurement")
     p.add_argument("--train_iterations", type=int, default=0, help="timed rsl-rl iterations (0: skip)")
+    p.add_argument("--ppo_only_iterations", type=int, default=0,
+                   help="also time the PPO loop alone with a trivial env, per world count (0: skip)")
     p.add_argument("--device", default=None)
     p.add_argument("--json", default=None, help="write the results here")
     args = p.parse_args(argv)
@@ -126,6 +169,13 @@ def main(argv: list[str] | None = None) -> dict:
             mem = f"{r['gpu_mem_gb']:>8.1f}" if r["gpu_mem_gb"] is not None else f"{'-':>8}"
             print(f"{task:<16}{n:>7}{r['physics_steps_per_s']:>13.0f}{r['env_steps_per_s']:>13.0f}"
                   f"{r['env_over_physics']:>10.2f}{train}{mem}{r['compile_s']:>11.1f}", flush=True)
+    if args.ppo_only_iterations > 0:
+        for n in args.num_envs:
+            ms = bench_ppo_only(n, device, args.ppo_only_iterations)
+            print(f"PPO loop alone, trivial env, {n} worlds: {ms:.1f} ms per iteration", flush=True)
+            for r in rows:
+                if r["num_envs"] == n:
+                    r["ppo_only_ms_per_iter"] = ms
     out = {"card": card, "date": date.today().isoformat(), "steps": args.steps, "rows": rows}
     if args.json:
         with open(args.json, "w") as f:
