@@ -1,0 +1,207 @@
+"""What the adaptor's latent e_phi knows (paper Sec. IV-A, IV-B): Fig. 4, Fig. 5b and Fig. 5c in simulation.
+
+    python -m ftnet.analysis --task go1_ft --load_run RUN --out DIR [--steps 500]
+
+* Fig. 4: e_phi collected for ``steps`` policy steps in 9 scenarios, the normal state and, on each leg's calf,
+  complete (alpha = 0) and partial (alpha = 0.2) failure; a t-SNE of them, and the accuracy of a linear probe
+  (logistic regression, held-out half of the time steps) that predicts the failed leg (or none) from e_phi.
+* Fig. 5b: the re-establish net E_phi^R, an MLP from e_phi to the mean and standard deviation of the 24
+  non-terrain entries of mu (motor strengths, rigid-body properties), trained with the Gaussian negative
+  log-likelihood on rollouts; plotted: the estimated alpha of the failed joint (mean +- std) through the onset.
+* Fig. 5c: attribution of e_phi to the 30 history slices through the onset, by integrated gradients (an
+  approximation of SHAP values, computed against an all-zeros history baseline, 32 steps), summed over the 49
+  observation components, as a heat map of time step x history slot.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import torch
+import torch.nn as nn
+
+from ftnet import cli, go1
+from ftnet.evaluation import CALVES, EvalCfg, make_eval_env
+from ftnet.faults import NEVER
+
+LEG_LABELS = ("normal",) + go1.LEGS
+
+
+def scenarios() -> list[tuple[str, int, float]]:
+    """(name, failed calf joint or -1, alpha) of the 9 Fig. 4 scenarios."""
+    out = [("normal", -1, 1.0)]
+    for leg, j in zip(go1.LEGS, CALVES):
+        out += [(f"{leg} alpha=0", j, 0.0), (f"{leg} alpha=0.2", j, 0.2)]
+    return out
+
+
+def collect_latents(env, actor, steps: int, onset_step: int = 0) -> tuple[torch.Tensor, list, dict]:
+    """Run one world per scenario (env.num_envs == 9) for ``steps`` policy steps standing in place, faults from
+    ``onset_step``; returns e_phi (9, steps, 8), the scenarios, and a trace (history, mu, alpha) for Fig. 5."""
+    sc = scenarios()
+    n = env.num_envs
+    alpha = torch.ones(n, 12, device=env.device)
+    onset = torch.full((n, 12), NEVER, dtype=torch.long, device=env.device)
+    for k, (_, j, a) in enumerate(sc):
+        if j >= 0:
+            alpha[k, j], onset[k, j] = a, onset_step
+    env.faults.set_scripted_per_world(alpha, onset)
+    env.reset(torch.ones(n, dtype=torch.bool, device=env.device))
+    env.set_commands((0.0, 0.0, 0.0))
+    env._apply_faults()
+    env._compute_observations()
+    obs = env.get_observations()
+    latents, hist, mu = [], [], []
+    with torch.inference_mode():
+        for _ in range(steps):
+            latents.append(actor.adaptor_latent(obs))
+            hist.append(obs["history"].clone())
+            mu.append(obs["privileged"][:, :24].clone())
+            obs, _, _, _ = env.step(actor(obs))
+    return torch.stack(latents, 1), sc, {"history": torch.stack(hist, 1), "mu": torch.stack(mu, 1)}
+
+
+def linear_probe_accuracy(latents: torch.Tensor, leg_labels: torch.Tensor) -> float:
+    """Held-out accuracy of a logistic regression predicting the failed leg (0: none, 1-4: FR, FL, RR, RL) from
+    e_phi; the first half of each scenario's steps trains, the second half tests."""
+    from sklearn.linear_model import LogisticRegression
+
+    s, t, d = latents.shape
+    half = t // 2
+    x_tr, x_te = latents[:, :half].reshape(-1, d), latents[:, half:].reshape(-1, d)
+    y = leg_labels.view(s, 1)
+    y_tr, y_te = y.expand(s, half).reshape(-1), y.expand(s, t - half).reshape(-1)
+    clf = LogisticRegression(max_iter=2000).fit(x_tr.cpu().numpy(), y_tr.cpu().numpy())
+    return float(clf.score(x_te.cpu().numpy(), y_te.cpu().numpy()))
+
+
+class ReestablishNet(nn.Module):
+    """E_phi^R: e_phi -> (mean, std) of mu[:24]."""
+
+    def __init__(self, latent_dim: int = 8, out_dim: int = 24) -> None:
+        super().__init__()
+        self.net = nn.Sequential(nn.Linear(latent_dim, 64), nn.ELU(), nn.Linear(64, 64), nn.ELU(),
+                                 nn.Linear(64, 2 * out_dim))
+
+    def forward(self, e: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        mean, log_std = self.net(e).chunk(2, dim=-1)
+        return mean, log_std.clamp(-6.0, 2.0).exp()
+
+
+def train_reestablish(latents: torch.Tensor, mu: torch.Tensor, epochs: int = 300, seed: int = 0) -> ReestablishNet:
+    """Fit E_phi^R by the Gaussian negative log-likelihood (full batch, Adam)."""
+    torch.manual_seed(seed)
+    x, y = latents.reshape(-1, latents.shape[-1]).float(), mu.reshape(-1, mu.shape[-1]).float()
+    net = ReestablishNet(x.shape[-1], y.shape[-1]).to(x.device)
+    opt = torch.optim.Adam(net.parameters(), lr=3e-3)
+    nll = nn.GaussianNLLLoss()
+    for _ in range(epochs):
+        mean, std = net(x)
+        loss = nll(mean, y, std.square())
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return net
+
+
+def integrated_gradients(adaptor: nn.Module, history: torch.Tensor, steps: int = 32) -> torch.Tensor:
+    """Attribution (B, N) of ||e_phi|| summed over its 8 outputs' attributions, per history slot, against a zeros
+    baseline: IG_i = x_i * mean_k d f(k/steps x) / d x_i, summed over the 49 observation entries of each slot."""
+    history = history.detach()
+    total = torch.zeros_like(history)
+    for k in range(1, steps + 1):
+        x = (k / steps * history).requires_grad_(True)
+        out = adaptor(x).sum()
+        (grad,) = torch.autograd.grad(out, x)
+        total += grad
+    return (history * total / steps).sum(dim=-1)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    cli.add_common_args(p)
+    p.set_defaults(task="go1_ft")
+    p.add_argument("--steps", type=int, default=500)
+    p.add_argument("--onset_s", type=float, default=2.0, help="Fig. 5: failure onset within the trace (s)")
+    p.add_argument("--out", required=True)
+    args = p.parse_args(argv)
+    task = cli.resolve_task(args.task)
+    device = cli.resolve_device(args.device)
+    cli.setup_torch(device)
+    ckpt = cli.resolve_checkpoint(cli.resolve_run(args.load_run, cli.experiment_dir(args.logdir, task)),
+                                  args.checkpoint)
+    from ftnet.plots import _pyplot
+    from ftnet.runner import CheckpointError, load_policy
+
+    env = make_eval_env(task, len(scenarios()), device, EvalCfg())
+    try:
+        runner, _ = load_policy(env, task, ckpt, device, "adaptor")
+    except CheckpointError as e:
+        cli.fail(str(e))
+    if not runner.is_ftnet:
+        cli.fail(f"task {task.name!r} has no adaptor E_phi to analyse")
+    actor = runner.alg.get_policy()
+    out_dir = Path(args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    plt = _pyplot()
+
+    # Fig. 4: faults from t = 0
+    lat, sc, _ = collect_latents(env, actor, args.steps, onset_step=0)
+    legs = torch.tensor([0 if j < 0 else 1 + CALVES.index(j) for _, j, _ in sc])
+    acc = linear_probe_accuracy(lat, legs)
+    from sklearn.manifold import TSNE
+
+    flat = lat.reshape(-1, lat.shape[-1]).cpu().numpy()
+    emb = TSNE(n_components=2, init="pca", random_state=0, perplexity=30).fit_transform(flat)
+    emb = emb.reshape(len(sc), args.steps, 2)
+    fig, ax = plt.subplots(figsize=(6, 5))
+    for k, (name, _, _) in enumerate(sc):
+        ax.scatter(emb[k, :, 0], emb[k, :, 1], s=3, label=name)
+    ax.set_title(f"t-SNE of e_phi (linear probe, failed leg: {100 * acc:.1f} %)")
+    ax.legend(fontsize=7, markerscale=3)
+    fig.tight_layout()
+    fig.savefig(out_dir / "fig4_tsne.png", dpi=120)
+    plt.close(fig)
+
+    # Fig. 5b and 5c: onset inside the trace
+    onset = int(args.onset_s / env.dt)
+    lat, sc, trace = collect_latents(env, actor, args.steps, onset_step=onset)
+    net = train_reestablish(lat.detach(), trace["mu"])
+    k = 1  # FR calf, alpha = 0
+    j = sc[k][1]
+    with torch.no_grad():
+        mean, std = net(lat[k].float())
+    t = torch.arange(args.steps) * env.dt
+    fig, ax = plt.subplots(figsize=(7, 3))
+    ax.plot(t, mean[:, j].cpu(), label=f"estimated alpha ({go1.JOINT_NAMES[j]})")
+    ax.fill_between(t, (mean[:, j] - std[:, j]).cpu(), (mean[:, j] + std[:, j]).cpu(), alpha=0.3)
+    ax.plot(t, trace["mu"][k, :, j].cpu(), "--", label="true alpha")
+    ax.axvline(args.onset_s, color="r", lw=1)
+    ax.set_xlabel("t [s]")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_dir / "fig5b_alpha.png", dpi=120)
+    plt.close(fig)
+    window = slice(max(0, onset - 10), min(args.steps, onset + 40))
+    ig = integrated_gradients(actor.adaptor, trace["history"][k, window].float())
+    fig, ax = plt.subplots(figsize=(7, 3))
+    im = ax.imshow(ig.T.cpu(), aspect="auto", origin="lower", cmap="coolwarm",
+                   extent=[t[window][0], t[window][-1], 0.5, ig.shape[1] + 0.5])
+    ax.axvline(args.onset_s, color="k", lw=1)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("history slot (1 = o_{t-1})")
+    fig.colorbar(im, ax=ax, label="integrated gradients")
+    fig.tight_layout()
+    fig.savefig(out_dir / "fig5c_attribution.png", dpi=120)
+    plt.close(fig)
+    result = {"task": task.name, "checkpoint": str(ckpt), "steps": args.steps, "probe_accuracy": acc,
+              "scenarios": [s[0] for s in sc], "majority_class_rate": 2.0 / 9.0}
+    (out_dir / "analysis.json").write_text(json.dumps(result, indent=1))
+    print(json.dumps(result))
+    return result
+
+
+if __name__ == "__main__":
+    main()
