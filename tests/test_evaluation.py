@@ -66,10 +66,11 @@ def test_table_command_end_to_end(tmp_path):
     train.main(["--task", "go1_ft_drparam", "--num_envs", "4", "--max_iterations", "2", "--device", "cpu",
                 "--logdir", str(logdir)])
     out = ftnet_eval.main(["--variant", "drparam=go1_ft_drparam", "--logdir", str(logdir), "--device", "cpu",
-                           "--out", str(tmp_path / "table2"), "--quick"])
+                           "--out", str(tmp_path / "table2"), "--quick", "--terrains", "slope"])
     data = json.loads((tmp_path / "table2.json").read_text())
     row = data["variants"]["drparam"]
     assert set(row) >= {"FD_0.3", "FD_0.1", "SsR", "DynR", "FTL"} and 0.0 <= row["SsR"] <= 100.0
     md = (tmp_path / "table2.md").read_text()
     assert "| drparam |" in md and "SsR [%]" in md
+    assert set(row["terrains"]["slope"]) == {"DynR", "FTL"} and "slope DynR / FTL [%]" in md
     assert out["variants"]["drparam"]["task"] == "go1_ft_drparam"

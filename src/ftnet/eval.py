@@ -17,7 +17,7 @@ from datetime import date
 from pathlib import Path
 
 from ftnet import cli
-from ftnet.evaluation import EvalCfg, evaluate
+from ftnet.evaluation import EvalCfg, evaluate, terrain_success
 
 QUICK = dict(fd_trials_per_leg=1, fd_timeout_s=1.0, ssr_trials=4, dyn_trials=4, onset_s=0.2, recovery_s=0.2,
              hold_s=0.2, walk_s=0.4)
@@ -31,13 +31,26 @@ def parse_variant(text: str) -> tuple[str, str, str | None]:
     return name, task, run or None
 
 
+def terrain_table(results: dict[str, dict]) -> str:
+    """Fig. 8 as a table: DynR / FTL per terrain and variant."""
+    kinds = sorted({k for r in results.values() for k in r.get("terrains", {})})
+    if not kinds:
+        return ""
+    rows = ["| variant | " + " | ".join(f"{k} DynR / FTL [%]" for k in kinds) + " |", f"|{'---|' * (len(kinds) + 1)}"]
+    for name, r in results.items():
+        t = r.get("terrains", {})
+        rows.append(f"| {name} | " + " | ".join(
+            f"{t[k]['DynR']:.1f} / {t[k]['FTL']:.1f}" if k in t else "-" for k in kinds) + " |")
+    return "\n### Fig. 8: complete calf failure while walking on evaluation terrains\n\n" + "\n".join(rows) + "\n"
+
+
 def markdown_table(results: dict[str, dict], title: str) -> str:
     head = ["variant", "FD alpha=0.3 [m]", "FD alpha=0.1 [m]", "SsR [%]", "DynR [%]", "FTL [%]"]
     rows = [f"| {' | '.join(head)} |", f"|{'---|' * len(head)}"]
     for name, r in results.items():
         rows.append(f"| {name} | {r['FD_0.3']:.3f} | {r['FD_0.1']:.3f} | {r['SsR']:.1f} | {r['DynR']:.1f} | "
                     f"{r['FTL']:.1f} |")
-    return f"### {title}\n\n" + "\n".join(rows) + "\n"
+    return f"### {title}\n\n" + "\n".join(rows) + "\n" + terrain_table(results)
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -50,6 +63,8 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--out", required=True, help="output path without extension (.json and .md are written)")
     p.add_argument("--title", default="Table II (simulation)")
     p.add_argument("--quick", action="store_true", help="tiny protocols, for smoke tests only")
+    p.add_argument("--terrains", nargs="*", default=None, metavar="KIND",
+                   help="also Fig. 8: DynR / FTL on these terrains (default none; e.g. slope cobble steps)")
     args = p.parse_args(argv)
     device = cli.resolve_device(args.device)
     cli.setup_torch(device)
@@ -73,6 +88,8 @@ def main(argv: list[str] | None = None) -> dict:
 
         print(f"[ftnet] evaluating {name}: {task.name} from {ckpt}")
         r = evaluate(task, factory, device, cfg)
+        if args.terrains:
+            r["terrains"] = terrain_success(task, factory, device, cfg, tuple(args.terrains))
         r["task"], r["checkpoint"] = task.name, str(ckpt)
         results[name] = r
         print(f"[ftnet] {name}: " + ", ".join(f"{k} {r[k]:.3f}" for k in ("FD_0.3", "FD_0.1", "SsR", "DynR", "FTL")))
