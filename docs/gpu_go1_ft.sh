@@ -3,12 +3,23 @@
 # `source .devpack/device.sh env` (docs/gpu.md). Two phases, one device call each (a call may last 10 minutes):
 #   bash docs/gpu_go1_ft.sh bench go1_ft     # env throughput table, then train go1_ft
 #   bash docs/gpu_go1_ft.sh go1_ft_noheur    # train the baseline without heuristics (same seed and budget)
+#   bash docs/gpu_go1_ft.sh eval             # Table II (+ Fig. 8) over the variants trained on this machine
 # Each training: 4096 worlds, $ITERS iterations, seed 1; then play 20 s at 0.35 m/s with FR_calf alpha = 0 at 10 s.
 set -euo pipefail
 OUT=${OUT:-out}; mkdir -p "$OUT"
 ITERS=${ITERS:-300}
 RUNS=${RUNS:-/root/runs}
 for job in "$@"; do
+  if [ "$job" = eval ]; then  # Table II / heuristic benchmark over every variant trained above on this machine
+    variants=""
+    for t in go1_ft go1_ft_noheur go1_ft_gcpo go1_ft_acdr go1_ft_drparam go1_ft_netparam go1_ft_encnetparam; do
+      ls -d "$RUNS/$t"/*_gpu >/dev/null 2>&1 && variants="$variants --variant $t=$t"
+    done
+    python3 -m ftnet.eval $variants --logdir "$RUNS" --out "$OUT/table2" --terrains slope cobble steps \
+      > "$OUT/eval.log" 2>&1 || { tail -40 "$OUT/eval.log"; exit 1; }
+    cat "$OUT/table2.md"
+    continue
+  fi
   if [ "$job" = bench ]; then
     python3 -m ftnet.bench --tasks go1_flat go1_ft --num_envs ${BENCH_ENVS:-1024 4096 8192} --steps 100 --json "$OUT/bench_env.json" \
       > "$OUT/bench.log" 2>&1 || { tail -40 "$OUT/bench.log"; exit 1; }
@@ -32,4 +43,5 @@ PY
   gzip -f "$OUT/train_$job.log"
 done
 # at most 8 files come back from a device call: the logs travel as one archive
-(cd "$OUT" && tar -cf logs.tar $(ls bench.log train_*.log.gz 2>/dev/null) && rm -f bench.log train_*.log.gz)
+logs=$(cd "$OUT" && ls bench.log eval.log train_*.log.gz 2>/dev/null || true)
+[ -n "$logs" ] && (cd "$OUT" && tar -cf logs.tar $logs && rm -f $logs)

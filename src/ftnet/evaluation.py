@@ -12,6 +12,10 @@ paper's experiments break (Figs. 6, 7); trials cycle over the four legs.
 * SsR, stand-still recovery success rate [%]: standing (zero command), complete failure (alpha = 0) at
   ``onset_s``. Success: within ``recovery_s`` of the onset the trunk is upright again (height above the ground
   >= ``min_height`` and tilt <= ``max_tilt``), no fall until the end of the trial, and upright at its end.
+  Caveat, measured on the CPU (2026-12-14) with a 2-iteration go1_ft_drparam policy: it scored SsR 100 %. With
+  constraint C the limp calf stops at L = 2.1 rad and the joint limit carries the load, so a standing robot
+  sags (trunk about 0.27 m) instead of collapsing, and these thresholds call that upright. On such a robot SsR
+  measures "does not fall"; the thresholds (``min_height``, ``max_tilt``) are the place to make it stricter.
 * DynR, dynamic recovery success rate [%]: the same while walking at ``speed``.
 * FTL, fault-tolerant locomotion success rate [%]: a DynR trial that, after recovering, walks ``walk_s`` (10 s)
   without falling at a mean forward speed of at least ``speed_share`` (50 %) of the command.
