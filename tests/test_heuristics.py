@@ -39,6 +39,10 @@ def test_vhip_angle_and_acceleration():
     assert H.vhip_angle(side, cop).item() == pytest.approx(theta, abs=1e-6)
     assert H.vhip_angular_acceleration(side, cop).item() == pytest.approx(-9.81 * math.sin(theta) / math.sqrt(0.1),
                                                                         rel=1e-5)
+    # lying on the ground: COM 1 cm beside the COP at its height, theta = pi/2, the length clamped at 5 cm
+    flat = cop + torch.tensor([[0.01, 0.0, 0.0]])
+    assert H.vhip_angle(flat, cop).item() == pytest.approx(math.pi / 2, abs=1e-6)
+    assert H.vhip_angular_acceleration(flat, cop).item() == pytest.approx(-9.81 / 0.05, rel=1e-5)
     # heights from the COP: a COM below the COP level (on a slope) gives the same angle
     assert H.vhip_angle(cop + torch.tensor([[0.1, 0.0, -0.3]]), cop).item() == pytest.approx(theta, abs=1e-6)
 

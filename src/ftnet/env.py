@@ -231,8 +231,10 @@ class Go1Env(VecEnv):
         rew_means = (self.reward_manager.episode_sums * w).sum(dim=0) / self.max_episode_length_s
         self._ep_reward_means = torch.where(any_done, rew_means, self._ep_reward_means)
         timed = self.time_outs & ~self.out_of_terrain
+        # one cause per ended episode: time-out, border, tilt, else (where it terminates) body contact
+        contact_end = self.body_contact & dones & ~self.tilted & self.cfg.termination.body_contact
         causes = torch.stack(
-            [timed, self.out_of_terrain & self.time_outs, self.body_contact & dones, self.tilted & dones], dim=1
+            [timed, self.out_of_terrain & self.time_outs, contact_end, self.tilted & dones], dim=1
         ).float()
         self._ep_termination_means = torch.where(any_done, (causes * w).sum(dim=0), self._ep_termination_means)
         rm = self.reward_manager

@@ -41,9 +41,15 @@ def vhip_angle(com: torch.Tensor, cop: torch.Tensor) -> torch.Tensor:
     return torch.arccos(cos.clamp(0.0, 1.0))
 
 
+MIN_PENDULUM_LENGTH = 0.05
+"""||p_COM - p_COP|| is clamped at 5 cm in Eq. 4: a COM that close to the COP only happens lying on the ground,
+where the unclamped theta_ddot (up to g / ||l||) would swamp every other reward term."""
+
+
 def vhip_angular_acceleration(com: torch.Tensor, cop: torch.Tensor, g: float = GRAVITY) -> torch.Tensor:
-    """Eq. 4: theta_ddot = -g sin(theta) / ||p_COM - p_COP||, (B,) (base linear acceleration neglected)."""
-    length = torch.linalg.norm(com - cop, dim=-1).clamp(min=1e-3)
+    """Eq. 4: theta_ddot = -g sin(theta) / ||p_COM - p_COP||, (B,) (base linear acceleration neglected; the
+    length clamped at MIN_PENDULUM_LENGTH)."""
+    length = torch.linalg.norm(com - cop, dim=-1).clamp(min=MIN_PENDULUM_LENGTH)
     return -g * torch.sin(vhip_angle(com, cop)) / length
 
 
