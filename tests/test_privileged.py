@@ -6,13 +6,14 @@ import pytest
 import torch
 
 from ftnet import go1
+from ftnet.faults import FaultSpec
 from ftnet.observations import PRIVILEGED_DIM, PRIVILEGED_SLICES
 
 
 def test_privileged_group_layout(ft_flat_env):
     env = ft_flat_env
     j = go1.JOINT_NAMES.index("RR_calf")
-    env.set_faults([FaultSpecHelper.make(j, 0.25)])
+    env.set_faults([FaultSpec(j, 0.25)])
     mu = env.get_observations()["privileged"]
     assert mu.shape == (2, PRIVILEGED_DIM) == (2, 211)
     assert torch.allclose(mu[:, PRIVILEGED_SLICES["motor_strength"]][:, j], torch.full((2,), 0.25))
@@ -21,14 +22,6 @@ def test_privileged_group_layout(ft_flat_env):
     hm = mu[:, PRIVILEGED_SLICES["height_map"]]
     assert torch.allclose(hm, -env.base_pos[:, 2:3].expand(2, 187), atol=1e-6)
     env.set_faults([])
-
-
-class FaultSpecHelper:
-    @staticmethod
-    def make(joint, alpha):
-        from ftnet.faults import FaultSpec
-
-        return FaultSpec(joint, alpha)
 
 
 def test_rigid_body_randomisation_writes_the_model(ft_flat_env):
@@ -59,8 +52,6 @@ def test_rigid_body_randomisation_writes_the_model(ft_flat_env):
 
 
 def test_randomisation_ranges(ft_task):
-    from ftnet.randomization import RigidBodyRandomizer  # noqa: F401
-
     c = ft_task.env.domain_rand
     assert c.enabled and c.added_base_mass == (-1.0, 2.0) and c.foot_friction == (0.5, 1.25)
 

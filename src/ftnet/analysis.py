@@ -23,7 +23,7 @@ import torch
 import torch.nn as nn
 
 from ftnet import cli, go1
-from ftnet.evaluation import CALVES, EvalCfg, make_eval_env
+from ftnet.evaluation import CALVES, EvalCfg, make_eval_env, start_trials
 from ftnet.faults import NEVER
 
 LEG_LABELS = ("normal",) + go1.LEGS
@@ -48,10 +48,7 @@ def collect_latents(env, actor, steps: int, onset_step: int = 0) -> tuple[torch.
         if j >= 0:
             alpha[k, j], onset[k, j] = a, onset_step
     env.faults.set_scripted_per_world(alpha, onset)
-    env.reset(torch.ones(n, dtype=torch.bool, device=env.device))
-    env.set_commands((0.0, 0.0, 0.0))
-    env._apply_faults()
-    env._compute_observations()
+    start_trials(env, (0.0, 0.0, 0.0))
     obs = env.get_observations()
     latents, hist, mu = [], [], []
     with torch.inference_mode():

@@ -98,7 +98,8 @@ def _script_calf_faults(env, alpha: float, onset_s: float) -> torch.Tensor:
     return joints
 
 
-def _start(env, cmd: tuple[float, float, float]) -> None:
+def start_trials(env, cmd: tuple[float, float, float]) -> None:
+    """Reset every world to the fixed start, fix the command, and put the scripted faults in force."""
     env.reset(torch.ones(env.num_envs, dtype=torch.bool, device=env.device))
     env.set_commands(cmd)
     env._apply_faults()
@@ -108,7 +109,7 @@ def _start(env, cmd: tuple[float, float, float]) -> None:
 def final_deviation(env, policy, alpha: float, cfg: EvalCfg) -> dict:
     """FD for partial failure ``alpha``: one trial per world (env.num_envs = 4 legs x trials per leg)."""
     _script_calf_faults(env, alpha, 0.0)
-    _start(env, (cfg.speed, 0.0, 0.0))
+    start_trials(env, (cfg.speed, 0.0, 0.0))
     n = env.num_envs
     done = torch.zeros(n, dtype=torch.bool, device=env.device)
     fell = torch.zeros_like(done)
@@ -135,7 +136,7 @@ def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, 
     """Complete failure (alpha = 0) at ``onset_s``; per world: recovered (upright within ``recovery_s``, never
     fell, upright at the end) and, over the ``walk_s`` after the recovery window, the mean forward speed."""
     _script_calf_faults(env, 0.0, cfg.onset_s)
-    _start(env, cmd)
+    start_trials(env, cmd)
     n, dt = env.num_envs, env.dt
     onset, window_end = int(cfg.onset_s / dt), int((cfg.onset_s + cfg.recovery_s) / dt)
     total = window_end + int(walk_s / dt)

@@ -161,13 +161,12 @@ class MotorFaults:
 
     def set_scripted(self, specs: list[FaultSpec]) -> None:
         """Every world: healthy strengths 1 and the given faults (play and evaluation), kept over resets."""
-        self.scripted = True
-        self.healthy.fill_(1.0)
-        self.fault_alpha.fill_(1.0)
-        self.fault_onset.fill_(NEVER)
+        alpha = torch.ones_like(self.fault_alpha)
+        onset = torch.full_like(self.fault_onset, NEVER)
         for s in specs:
-            self.fault_alpha[:, s.joint] = s.alpha
-            self.fault_onset[:, s.joint] = int(round(s.onset_s / self.dt))
+            alpha[:, s.joint] = s.alpha
+            onset[:, s.joint] = int(round(s.onset_s / self.dt))
+        self.set_scripted_per_world(alpha, onset)
 
     def set_scripted_per_world(self, alpha: torch.Tensor, onset_steps: torch.Tensor) -> None:
         """Per-world scripted faults (evaluation): strengths ``alpha`` (N, 12) from policy step ``onset_steps``

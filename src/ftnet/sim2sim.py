@@ -27,6 +27,7 @@ import torch
 from ftnet import cli, go1
 from ftnet.evaluation import CALVES, EvalCfg
 from ftnet.faults import FaultCfg, FaultSpec, parse_fault_spec
+from ftnet.math import quat_rotate_inverse, quat_yaw
 from ftnet.observations import compose_policy_obs
 from ftnet.scene import build_scene
 from ftnet.terrain import Terrain
@@ -60,6 +61,7 @@ class Sim2Sim:
         self.default = torch.tensor(go1.DEFAULT_JOINT_POS)
         oc = self.obs_cfg
         self.command_scale = torch.tensor([oc.lin_vel_scale, oc.lin_vel_scale, oc.ang_vel_scale])
+        self._gravity = torch.tensor([[0.0, 0.0, -1.0]])
 
     def set_strength(self, strength: np.ndarray) -> None:
         """Motor strengths (12,) into the actuators (Eq. 7) and constraint C on weak calves (Eq. 9)."""
@@ -76,9 +78,7 @@ class Sim2Sim:
         d = self.data
         q = torch.as_tensor(d.qpos, dtype=torch.float32)
         qd = torch.as_tensor(d.qvel, dtype=torch.float32)
-        w, x, y, z = q[3:7].tolist()
-        # gravity (0, 0, -1) in the base frame: minus the third row of R(q)
-        g = -torch.tensor([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
+        g = quat_rotate_inverse(q[None, 3:7], self._gravity)[0]
         contact = torch.as_tensor(d.sensordata[self._foot_adr] > self.obs_cfg.contact_threshold)
         o = compose_policy_obs(self.obs_cfg, qd[3:6], g, cmd, q[7:19], qd[6:18], last_action, contact,
                                self.default, self.command_scale)
@@ -113,13 +113,12 @@ class Sim2Sim:
                 d.ctrl[:] = (self.default + self.cfg.action_scale * action).numpy()
                 for _ in range(self.decimation):
                     mujoco.mj_step(m, d)
-                w, x, y, z = d.qpos[3:7]
-                up = 1 - 2 * (x * x + y * y)
-                v_body = np.array(d.qvel[0:3])
-                yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-                vx = math.cos(yaw) * v_body[0] + math.sin(yaw) * v_body[1]
+                quat = torch.as_tensor(d.qpos[None, 3:7], dtype=torch.float32)
+                up = float(-quat_rotate_inverse(quat, self._gravity)[0, 2])
+                yaw = float(quat_yaw(quat)[0])
+                vx = math.cos(yaw) * d.qvel[0] + math.sin(yaw) * d.qvel[1]  # forward speed, heading frame
                 records.append({"t": (k + 1) * self.dt, "height": float(d.qpos[2]), "up": float(up), "vx": vx,
-                                "fell": bool(up < math.cos(tilt_limit)), "alpha": strength.tolist()})
+                                "fell": up < math.cos(tilt_limit), "alpha": strength.tolist()})
                 if records[-1]["fell"]:
                     break
         return records
