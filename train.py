@@ -14,6 +14,7 @@ import dataclasses
 import json
 import os
 import shutil
+import signal
 import statistics
 import sys
 import time
@@ -101,11 +102,26 @@ def main(argv: list[str] | None = None) -> Path:
             cli.fail(str(e))
         runner.current_learning_iteration += 1  # continue after the saved iteration, not repeat it
         print(f"[ftnet] resumed from {resume_path} at iteration {runner.current_learning_iteration}")
+    # SIGTERM (`timeout`, a scheduler) and SIGINT end the run like Ctrl-C: checkpoint, flushed logs, summary
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     t_learn = time.perf_counter()
-    runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
+    first_it = runner.current_learning_iteration
+    interrupted = False
+    try:
+        runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
+        done_its = train_cfg.max_iterations + after
+    except KeyboardInterrupt:  # Ctrl-C or `timeout -s INT`: keep what was learnt, resumable with --resume
+        interrupted = True
+        done_its = runner.current_learning_iteration - first_it + (runner.current_learning_iteration > first_it)
+        if is_main and runner.logger.writer is not None:
+            path = log_dir / f"model_{runner.current_learning_iteration}.pt"
+            runner.save(str(path))
+            runner.logger.stop_logging_writer()
+            print(f"[ftnet] interrupted after iteration {runner.current_learning_iteration}: saved {path}")
     t_end = time.perf_counter()
 
-    steps = (train_cfg.max_iterations + after) * train_cfg.num_steps_per_env * num_envs * world
+    steps = done_its * train_cfg.num_steps_per_env * num_envs * world
     rewards = list(runner.logger.rewbuffer)
     lengths = list(runner.logger.lenbuffer)
     summary = {
@@ -114,7 +130,9 @@ def main(argv: list[str] | None = None) -> Path:
         "card": torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu",
         "num_envs": num_envs,
         "gpus": world,
-        "iterations": train_cfg.max_iterations,
+        "iterations": done_its,
+        "last_iteration": runner.current_learning_iteration,
+        "interrupted": interrupted,
         "adaptor_only_iterations": after,
         "env_steps": steps,
         "wall_time_s": t_end - t_start,

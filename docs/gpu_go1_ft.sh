@@ -1,47 +1,85 @@
 #!/usr/bin/env bash
-# GPU runs for the FT-Net environment and heuristic issues. Run from the repository root on the GPU machine after
-# `source .devpack/device.sh env` (docs/gpu.md). Two phases, one device call each (a call may last 10 minutes):
-#   bash docs/gpu_go1_ft.sh bench go1_ft     # env throughput table, then train go1_ft
-#   bash docs/gpu_go1_ft.sh go1_ft_noheur    # train the baseline without heuristics (same seed and budget)
-#   bash docs/gpu_go1_ft.sh eval             # Table II (+ Fig. 8) over the variants trained on this machine
-# Each training: 4096 worlds, $ITERS iterations, seed 1; then play 20 s at 0.35 m/s with FR_calf alpha = 0 at 10 s.
+# GPU runs of the FT-Net issues. Run from the repository root on the GPU machine after `source .devpack/device.sh env`
+# (docs/gpu.md). A device call lasts at most 10 minutes, so a training runs in chunks: each `train:TASK` trains (or
+# resumes the latest run of TASK) towards $ITERS iterations for at most $TRAIN_S seconds; train.py turns the
+# SIGTERM of `timeout` into a checkpoint, flushed logs and summary.json, and the next chunk resumes from there.
+#   bash docs/gpu_go1_ft.sh bench train:go1_ft              # call 2: throughput table, first chunk
+#   bash docs/gpu_go1_ft.sh train:go1_ft play:go1_ft eval   # call 3: last chunk, play check, Table II / Fig. 8
+# Jobs:
+#   bench        python -m ftnet.bench: physics ceiling, env.step, training iteration, PPO alone (BENCH_ENVS)
+#   train:TASK   NUM_ENVS worlds (default 8192), seed 1, towards ITERS iterations (default 1000), TRAIN_S seconds
+#   play:TASK    20 s at 0.35 m/s with FR_calf alpha = 0 at 10 s; TASK.json (summary, play, learning curve of all
+#                chunks) and the last checkpoint TASK_model.pt into $OUT
+#   eval         Table II (+ Fig. 8 terrains) over every variant trained on this machine
 set -euo pipefail
 OUT=${OUT:-out}; mkdir -p "$OUT"
-ITERS=${ITERS:-300}
+ITERS=${ITERS:-1000}
+NUM_ENVS=${NUM_ENVS:-8192}
+TRAIN_S=${TRAIN_S:-420}
 RUNS=${RUNS:-/root/runs}
+
+last_checkpoint() {  # the highest model_<it>.pt over the task's runs, or nothing
+  { ls "$RUNS/$1"/*/model_*.pt 2>/dev/null || true; } | awk -F'model_' '{split($2, a, "."); print a[1], $0}' | sort -n | tail -1 \
+    | cut -d' ' -f2-
+}
+
 for job in "$@"; do
-  if [ "$job" = eval ]; then  # Table II / heuristic benchmark over every variant trained above on this machine
+  case "$job" in
+  bench)
+    python3 -m ftnet.bench --tasks go1_flat go1_ft --num_envs ${BENCH_ENVS:-4096 8192} --steps 100 \
+      --train_iterations 3 --ppo_only_iterations 5 --json "$OUT/bench.json" > "$OUT/bench.log" 2>&1 \
+      || { tail -40 "$OUT/bench.log"; exit 1; }
+    grep -E "^(task|go1_|PPO)" "$OUT/bench.log"
+    ;;
+  train:*)
+    task=${job#train:}
+    ckpt=$(last_checkpoint "$task")
+    if [ -z "$ckpt" ]; then
+      args=(--max_iterations "$ITERS" --run_name gpu)
+    else
+      it=$(basename "$ckpt" .pt); it=${it#model_}
+      remaining=$((ITERS - it - 1))
+      [ "$remaining" -le 0 ] && { echo "$task: $ITERS iterations done"; continue; }
+      args=(--resume --load_run "$(dirname "$ckpt")" --checkpoint "$it" --max_iterations "$remaining" --run_name gpu)
+    fi
+    timeout --preserve-status -k 60 "$TRAIN_S" python3 train.py --task "$task" --num_envs "$NUM_ENVS" --seed 1 --logdir "$RUNS" \
+      --save_interval 25 "${args[@]}" >> "$OUT/train_$task.log" 2>&1 || { tail -30 "$OUT/train_$task.log"; exit 1; }
+    grep -E "^\[ftnet\]" "$OUT/train_$task.log" | tail -4
+    grep -E "Mean reward|Loss/adaptor|Iteration time" "$OUT/train_$task.log" | tail -3 || true
+    ;;
+  play:*)
+    task=${job#play:}
+    ckpt=$(last_checkpoint "$task")
+    run=$(dirname "$ckpt")
+    python3 play.py --task "$task" --load_run "$run" --cmd 0.35,0,0 --steps 1000 --fault FR_calf=0.0@10 \
+      --json "$OUT/play_$task.json" 2>&1 | grep "ftnet\] play"
+    runs=$(ls -d "$RUNS/$task"/*_gpu | paste -sd, -)
+    python3 scripts/collect_result.py "$runs" "$OUT/play_$task.json" "$OUT/$task.json" > /dev/null
+    python3 - "$OUT/$task.json" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+keep = {k: round(v, 4) for k, v in d["final_20_iterations"].items() if "Monitor" in k or "Train/" in k}
+print("iterations", d["iterations"], "steps", d["env_steps"], "learn s", round(d["learn_time_s"]), "steps/s",
+      round(d["steps_per_s"]), "\nfinal 20 iterations:", json.dumps(keep), "\nplay:", json.dumps(d["play"]))
+PY
+    cp "$ckpt" "$OUT/${task}_model.pt"
+    ;;
+  eval)
     variants=""
-    for t in go1_ft go1_ft_noheur go1_ft_gcpo go1_ft_acdr go1_ft_drparam go1_ft_netparam go1_ft_encnetparam; do
-      ls -d "$RUNS/$t"/*_gpu >/dev/null 2>&1 && variants="$variants --variant $t=$t"
+    for nt in ftnet=go1_ft noheur=go1_ft_noheur gcpo=go1_ft_gcpo acdr=go1_ft_acdr drparam=go1_ft_drparam \
+              netparam=go1_ft_netparam encnetparam=go1_ft_encnetparam; do
+      [ -n "$(last_checkpoint "${nt#*=}")" ] && variants="$variants --variant $nt"
     done
     python3 -m ftnet.eval $variants --logdir "$RUNS" --out "$OUT/table2" --terrains slope cobble steps \
       > "$OUT/eval.log" 2>&1 || { tail -40 "$OUT/eval.log"; exit 1; }
     cat "$OUT/table2.md"
-    continue
-  fi
-  if [ "$job" = bench ]; then
-    python3 -m ftnet.bench --tasks go1_flat go1_ft --num_envs ${BENCH_ENVS:-1024 4096 8192} --steps 100 --json "$OUT/bench_env.json" \
-      > "$OUT/bench.log" 2>&1 || { tail -40 "$OUT/bench.log"; exit 1; }
-    grep -E "^(task|go1_)" "$OUT/bench.log"
-    continue
-  fi
-  python3 train.py --task "$job" --num_envs "${NUM_ENVS:-4096}" --max_iterations "$ITERS" --seed 1 --logdir "$RUNS" \
-    --run_name gpu > "$OUT/train_$job.log" 2>&1 || { tail -40 "$OUT/train_$job.log"; exit 1; }
-  grep -E "^\[ftnet\]" "$OUT/train_$job.log"
-  run=$(ls -d "$RUNS/$job"/*_gpu | tail -1)
-  python3 play.py --task "$job" --load_run "$run" --cmd 0.35,0,0 --steps 1000 --fault FR_calf=0.0@10 \
-    --json "$OUT/play_$job.json" 2>&1 | grep "ftnet\] play"
-  python3 scripts/collect_result.py "$run" "$OUT/play_$job.json" "$OUT/$job.json" > /dev/null
-  python3 - "$OUT/$job.json" <<'PY'
-import json, sys
-d = json.load(open(sys.argv[1]))
-keep = {k: round(v, 4) for k, v in d["final_20_iterations"].items() if "Monitor" in k or "Train/" in k}
-print("final 20 iterations:", json.dumps(keep))
-PY
-  [ "$job" = go1_ft ] && cp "$run/model_$((ITERS - 1)).pt" "$OUT/${job}_model.pt"
-  gzip -f "$OUT/train_$job.log"
+    ;;
+  *)
+    echo "unknown job $job" >&2; exit 2
+    ;;
+  esac
 done
 # at most 8 files come back from a device call: the logs travel as one archive
-logs=$(cd "$OUT" && ls bench.log eval.log train_*.log.gz 2>/dev/null || true)
-[ -n "$logs" ] && (cd "$OUT" && tar -cf logs.tar $logs && rm -f $logs)
+logs=$(cd "$OUT" && ls bench.log eval.log train_*.log 2>/dev/null || true)
+[ -n "$logs" ] && (cd "$OUT" && tar -czf logs.tar.gz $logs && rm -f $logs)
+exit 0

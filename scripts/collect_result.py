@@ -1,9 +1,11 @@
 """Assemble a training result JSON from a run directory and a play.py JSON.
 
-    python scripts/collect_result.py RUN_DIR PLAY_JSON OUT_JSON     (PLAY_JSON may be "-": no play)
+    python scripts/collect_result.py RUN_DIR[,RUN_DIR...] PLAY_JSON OUT_JSON     (PLAY_JSON may be "-": no play)
 
 Reads RUN_DIR/summary.json (written by train.py), the TensorBoard scalars of the run (learning curve, every
-iteration) and the play summary, and writes them together with the card and date.
+iteration) and the play summary, and writes them together with the card and date. Several run directories, in
+order, are the chunks of one training (each resumed from the previous one's last checkpoint): their curves are
+joined and their iterations, env steps and times summed.
 """
 
 from __future__ import annotations
@@ -32,11 +34,26 @@ def final_means(curve: dict[str, list[list[float]]], last: int = 20) -> dict[str
     return {t: sum(v for _, v in pts[-last:]) / len(pts[-last:]) for t, pts in curve.items() if pts}
 
 
+def join_chunks(run_dirs: list[Path]) -> tuple[dict, dict[str, list[list[float]]]]:
+    """One summary and one learning curve for a training run in chunks (later chunks win where steps overlap)."""
+    summaries = [json.loads((r / "summary.json").read_text()) for r in run_dirs]
+    summary = dict(summaries[-1])
+    for key in ("iterations", "env_steps", "wall_time_s", "learn_time_s"):
+        summary[key] = sum(s[key] for s in summaries)
+    summary["steps_per_s"] = summary["env_steps"] / summary["learn_time_s"]
+    summary["chunks"] = [{"run": r.name, **{k: s.get(k) for k in ("iterations", "last_iteration", "learn_time_s",
+                                                                   "wall_time_s", "steps_per_s", "interrupted")}}
+                         for r, s in zip(run_dirs, summaries)]
+    curve: dict[str, dict[int, float]] = {}
+    for r in run_dirs:
+        for tag, pts in learning_curve(r).items():
+            curve.setdefault(tag, {}).update({int(step): v for step, v in pts})
+    return summary, {t: [[s, v] for s, v in sorted(pts.items())] for t, pts in curve.items()}
+
+
 def main(run_dir: str, play_json: str, out_json: str) -> None:
-    run = Path(run_dir)
-    summary = json.loads((run / "summary.json").read_text())
+    summary, curve = join_chunks([Path(r) for r in run_dir.split(",")])
     play = json.loads(Path(play_json).read_text())["summary"] if play_json != "-" else None
-    curve = learning_curve(run)
     out = {**summary, "play": play, "final_20_iterations": final_means(curve), "learning_curve": curve}
     Path(out_json).write_text(json.dumps(out, indent=1))
     print(json.dumps({k: v for k, v in out.items() if k != "learning_curve"}, indent=1))

@@ -132,3 +132,30 @@ def test_killed_run_resumes_from_its_last_checkpoint(tmp_path):
                     "--resume", "--load_run", run.name, "--run_name", "resumed"])
     assert (d / f"model_{last + 1}.pt").is_file()
     assert torch.load(d / f"model_{last + 1}.pt", weights_only=False)["iter"] == last + 1
+
+
+def test_terminated_run_saves_flushes_and_reports(tmp_path):
+    """SIGTERM (what `timeout` sends) mid-run: a checkpoint of the last finished iteration, summary.json saying
+    interrupted, and --resume continues from the iteration after it."""
+    import signal
+    import time
+
+    logdir = tmp_path / "logs"
+    proc = subprocess.Popen([sys.executable, "train.py", "--num_envs", "4", "--max_iterations", "1000",
+                             "--save_interval", "1000", "--device", "cpu", "--logdir", str(logdir),
+                             "--run_name", "term"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while time.time() < deadline and not list(logdir.glob("go1_flat/*_term/model_0.pt")):
+        time.sleep(0.5)
+    time.sleep(3.0)  # a few more iterations, past the first checkpoint
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=120) == 0
+    run = next(logdir.glob("go1_flat/*_term"))
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["last_iteration"] >= 1
+    assert summary["iterations"] == summary["last_iteration"] + 1
+    last = summary["last_iteration"]
+    assert torch.load(run / f"model_{last}.pt", weights_only=False)["iter"] == last
+    d = train.main(["--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--logdir", str(logdir),
+                    "--resume", "--load_run", run.name, "--run_name", "after_term"])
+    assert (d / f"model_{last + 1}.pt").is_file()

@@ -144,3 +144,19 @@ def test_play_latent_and_export(ft_run, tmp_path):
     assert len(recs[0]["latent"]) == 8 and len(recs[0]["alpha"]) == 12
     assert recs[0]["alpha"][2] == 1.0 and recs[-1]["alpha"][2] == 0.0  # FR_calf fails at t = 0.02 s
     assert (tmp_path / "exp" / "policy.pt").is_file() and (tmp_path / "exp" / "policy.onnx").is_file()
+
+
+def test_device_logger_keeps_each_worlds_last_episode():
+    """3 worlds, reward 1 per step: world 0 ends after 2 steps, world 1 after 3, world 2 never; world 0 ends a
+    second, 2-step episode at step 4. Mean of the last finished episodes: returns (2 + 3) / 2, lengths the same."""
+    from ftnet.runner import DeviceLogger
+
+    log = DeviceLogger(log_dir=None, cfg={"algorithm": {}, "num_steps_per_env": 24}, env_cfg={}, num_envs=3,
+                       is_distributed=False, gpu_world_size=1, gpu_global_rank=0, device="cpu")
+    log.writer = object()  # process_env_step only records while a writer exists
+    assert log.episode_means() is None
+    ones = torch.ones(3)
+    for dones in ([0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 0, 0]):
+        log.process_env_step(ones, torch.tensor(dones, dtype=torch.float), {})
+    assert log.episode_means() == (2.5, 2.5)
+    assert log.cur_reward_sum.tolist() == [0.0, 1.0, 4.0]  # world 1 began a new episode at step 4

@@ -123,9 +123,9 @@ def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_ite
     row["env_steps_per_s"] = _rate(env_step, steps, num_envs, device)
     row["env_over_physics"] = row["env_steps_per_s"] / row["physics_steps_per_s"]
     if train_iterations > 0:
-        from rsl_rl.runners import OnPolicyRunner
+        from ftnet.runner import FTNetRunner
 
-        runner = OnPolicyRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device)
+        runner = FTNetRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device, task_name=task_name)
         runner.learn(1)  # warm-up
         _sync(device)
         t0 = time.perf_counter()

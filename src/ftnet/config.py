@@ -271,6 +271,9 @@ class TrainCfg:
     """Observation groups the critic sees (go1_ft adds "privileged", mu)."""
     obs_normalization: bool = False
     """Empirical observation normalisation in rsl-rl (off: o_t is already scaled)."""
+    check_for_nan: bool = False
+    """rsl-rl's NaN check of every env output, a host synchronisation per observation group and step. Off: the
+    env itself resets a world whose state goes non-finite and counts it (``Sim/nonfinite_resets``)."""
     ppo: PPOCfg = field(default_factory=PPOCfg)
 
     def to_rsl_rl(self) -> dict[str, Any]:
@@ -304,7 +307,7 @@ class TrainCfg:
                 "obs_normalization": self.obs_normalization,
             },
             "logger": "tensorboard",
-            "check_for_nan": True,
+            "check_for_nan": self.check_for_nan,
         }
 
 

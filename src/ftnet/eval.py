@@ -93,7 +93,10 @@ def main(argv: list[str] | None = None) -> dict:
         r["task"], r["checkpoint"] = task.name, str(ckpt)
         results[name] = r
         print(f"[ftnet] {name}: " + ", ".join(f"{k} {r[k]:.3f}" for k in ("FD_0.3", "FD_0.1", "SsR", "DynR", "FTL")))
-    out = {"date": date.today().isoformat(), "device": device, "latent": args.latent,
+    import torch
+
+    card = torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu"
+    out = {"date": date.today().isoformat(), "device": device, "card": card, "latent": args.latent,
            "protocol": dataclasses.asdict(cfg), "variants": results}
     path = Path(args.out)
     path.parent.mkdir(parents=True, exist_ok=True)

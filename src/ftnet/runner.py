@@ -25,6 +25,7 @@ import torch.nn.functional as F
 
 from rsl_rl.algorithms import PPO
 from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.utils.logger import Logger
 
 from ftnet.models import DeployPolicy, FTNetActor
 
@@ -126,6 +127,59 @@ class FTNetPPO(PPO):
         return result
 
 
+class DeviceLogger(Logger):
+    """rsl-rl's Logger without a host synchronisation per environment step.
+
+    The stock ``process_env_step`` gathers the returns of the episodes that just ended with ``nonzero()`` and
+    ``.cpu()`` at every step, which stalls the CPU until the GPU has drained its queue, 24 times per iteration.
+    Here each world keeps, on the device, the return and length of its last finished episode; ``log`` (once per
+    iteration) reads their mean over the worlds that have finished an episode. ``Train/mean_reward`` is therefore
+    the mean of each world's most recent episode (up to num_envs episodes), not of the last 100 episodes.
+    """
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.last_reward = torch.zeros_like(self.cur_reward_sum)
+        self.last_length = torch.zeros_like(self.cur_episode_length)
+        self.finished = torch.zeros_like(self.cur_reward_sum, dtype=torch.bool)
+
+    def process_env_step(self, rewards, dones, extras, intrinsic_rewards=None) -> None:
+        if intrinsic_rewards is not None:  # RND keeps the stock path
+            return super().process_env_step(rewards, dones, extras, intrinsic_rewards)
+        if self.writer is None:
+            return
+        if "episode" in extras:
+            self.ep_extras.append(extras["episode"])
+        elif "log" in extras:
+            self.ep_extras.append(extras["log"])
+        self.cur_reward_sum += rewards
+        self.cur_episode_length += 1
+        done = dones > 0
+        self.last_reward = torch.where(done, self.cur_reward_sum, self.last_reward)
+        self.last_length = torch.where(done, self.cur_episode_length, self.last_length)
+        self.finished |= done
+        self.cur_reward_sum.masked_fill_(done, 0.0)
+        self.cur_episode_length.masked_fill_(done, 0.0)
+
+    def episode_means(self) -> tuple[float, float] | None:
+        """(mean return, mean length) of each world's last finished episode; None before any finished."""
+        n = self.finished.sum()
+        if int(n) == 0:  # one synchronisation per iteration
+            return None
+        w = self.finished.float() / n
+        return float((self.last_reward * w).sum()), float((self.last_length * w).sum())
+
+    def log(self, *args, **kwargs) -> None:
+        if self.writer is not None and not self.cfg["algorithm"].get("rnd_cfg"):
+            means = self.episode_means()
+            if means is not None:
+                self.rewbuffer.clear()
+                self.lenbuffer.clear()
+                self.rewbuffer.append(means[0])
+                self.lenbuffer.append(means[1])
+        super().log(*args, **kwargs)
+
+
 class CheckpointError(ValueError):
     """A checkpoint that cannot be read, or does not belong to this task or model."""
 
@@ -137,6 +191,9 @@ class FTNetRunner(OnPolicyRunner):
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu",
                  adaptor_iterations: int = 0, task_name: str | None = None) -> None:
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        self.logger = DeviceLogger(log_dir=log_dir, cfg=self.cfg, env_cfg=self.env.cfg, num_envs=self.env.num_envs,
+                                   is_distributed=self.is_distributed, gpu_world_size=self.gpu_world_size,
+                                   gpu_global_rank=self.gpu_global_rank, device=self.device)
         self.adaptor_iterations = adaptor_iterations
         self.task_name = task_name
         self.logger.git_status_repos = []
