@@ -11,7 +11,8 @@ paper's experiments break (Figs. 6, 7); trials cycle over the four legs.
   where it happened (falls are counted). Mean over trials (5 per leg).
 * SsR, stand-still recovery success rate [%]: standing (zero command), complete failure (alpha = 0) at
   ``onset_s``. Success: within ``recovery_s`` of the onset the trunk is upright again (height above the ground
-  >= ``min_height`` and tilt <= ``max_tilt``), no fall until the end of the trial, and upright at its end.
+  >= ``min_height`` and tilt <= ``max_tilt``), no fall until the end of the trial, and upright at every step of
+  the ``hold_s`` after the recovery window.
   Caveat, measured on the CPU (2026-12-14) with a 2-iteration go1_ft_drparam policy: it scored SsR 100 %. With
   constraint C the limp calf stops at L = 2.1 rad and the joint limit carries the load, so a standing robot
   sags (trunk about 0.27 m) instead of collapsing, and these thresholds call that upright. On such a robot SsR
@@ -134,7 +135,7 @@ def final_deviation(env, policy, alpha: float, cfg: EvalCfg) -> dict:
 
 def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, walk_s: float) -> dict:
     """Complete failure (alpha = 0) at ``onset_s``; per world: recovered (upright within ``recovery_s``, never
-    fell, upright at the end) and, over the ``walk_s`` after the recovery window, the mean forward speed."""
+    fell, and upright at every step after the recovery window) and, over the ``walk_s`` after the recovery window, the mean forward speed."""
     _script_calf_faults(env, 0.0, cfg.onset_s)
     start_trials(env, cmd)
     n, dt = env.num_envs, env.dt
@@ -142,6 +143,7 @@ def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, 
     total = window_end + int(walk_s / dt)
     got_up = torch.zeros(n, dtype=torch.bool, device=env.device)
     fell = torch.zeros_like(got_up)
+    stayed_up = torch.ones_like(got_up)
     dist = torch.zeros(n, device=env.device)
     obs = env.get_observations()
     cos_tilt = math.cos(cfg.max_tilt)
@@ -154,8 +156,8 @@ def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, 
                 got_up |= upright & ~fell
             if k > window_end:
                 dist += env.base_lin_vel[:, 0] * dt
-        upright_end = upright
-    recovered = got_up & ~fell & upright_end
+                stayed_up &= upright
+    recovered = got_up & ~fell & stayed_up
     speed = dist / max(walk_s, dt)
     return {"recovered": recovered, "mean_speed": speed, "fell": fell}
 
