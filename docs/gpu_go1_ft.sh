@@ -10,7 +10,7 @@
 #   train:TASK   NUM_ENVS worlds (default 8192), seed 1, towards ITERS iterations (default 1000), TRAIN_S seconds
 #   play:TASK    20 s at 0.35 m/s with FR_calf alpha = 0 at 10 s; TASK.json (summary, play, learning curve of all
 #                chunks) and the last checkpoint TASK_model.pt into $OUT
-#   eval         Table II (+ Fig. 8 terrains) over every variant trained on this machine
+#   eval         Table II (+ Fig. 8 on EVAL_TERRAINS, default "slope cobble steps") over every variant trained here
 set -euo pipefail
 OUT=${OUT:-out}; mkdir -p "$OUT"
 ITERS=${ITERS:-1000}
@@ -70,7 +70,7 @@ PY
               netparam=go1_ft_netparam encnetparam=go1_ft_encnetparam; do
       [ -n "$(last_checkpoint "${nt#*=}")" ] && variants="$variants --variant $nt"
     done
-    python3 -m ftnet.eval $variants --logdir "$RUNS" --out "$OUT/table2" --terrains slope cobble steps \
+    python3 -m ftnet.eval $variants --logdir "$RUNS" --out "$OUT/table2" --terrains ${EVAL_TERRAINS-slope cobble steps} \
       > "$OUT/eval.log" 2>&1 || { tail -40 "$OUT/eval.log"; exit 1; }
     cat "$OUT/table2.md"
     ;;
