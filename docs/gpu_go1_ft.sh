@@ -79,7 +79,6 @@ PY
     ;;
   esac
 done
-# at most 8 files come back from a device call: the logs travel as one archive
-logs=$(cd "$OUT" && ls bench.log eval.log train_*.log 2>/dev/null || true)
-[ -n "$logs" ] && (cd "$OUT" && tar -czf logs.tar.gz $logs && rm -f $logs)
+# at most 8 files come back from a device call: pack the logs at the end of the call,
+#   (cd "$OUT" && tar -czf logs.tar.gz *.log && rm -f *.log)
 exit 0
