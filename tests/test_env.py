@@ -158,3 +158,14 @@ def test_blown_up_world_is_reset_and_counted(flat_task):
         a.step(act)
         b.step(act)
     assert torch.equal(a.sim.qpos[keep], b.sim.qpos[keep])
+
+
+def test_fixed_commands_survive_resets(flat_task):
+    """play / evaluation fix the command; a world that resets (episode length 0 redraws commands) keeps it."""
+    from conftest import make_env
+
+    env = make_env(flat_task, num_envs=2, add_noise=False)
+    env.set_commands((0.35, 0.0, 0.0))
+    env.reset(torch.tensor([True, False]))
+    env.step(torch.zeros(2, 12))
+    assert torch.allclose(env.commands, torch.tensor([[0.35, 0.0, 0.0]] * 2))

@@ -106,3 +106,11 @@ def test_contact_overflow_is_reported(ft_task):
     for _ in range(20):
         _, _, _, extras = env.step(torch.zeros(2, 12))
     assert float(extras["log"]["Sim/overflow_worlds"]) == 2.0
+    # a world whose solver only stopped at its iteration limit is not a buffer overflow; a narrowphase one is
+    from ftnet.sim import SOLVER_LIMITS
+    import mujoco_warp as mjw
+
+    env.sim.overflow.copy_(torch.tensor([SOLVER_LIMITS, int(mjw.OverflowType.NARROWPHASE)], dtype=torch.int32))
+    env._log_finished_episodes(torch.zeros(2, dtype=torch.bool))
+    assert float(env.extras["log"]["Sim/overflow_worlds"]) == 1.0
+    assert float(env.extras["log"]["Sim/solver_limit_worlds"]) == 1.0

@@ -33,7 +33,7 @@ from ftnet.math import quat_rotate_inverse, quat_yaw, yaw_quat
 from ftnet.randomization import BATCHED_FIELDS, RigidBodyRandomizer
 from ftnet.rewards import RewardManager
 from ftnet.scene import build_scene
-from ftnet.sim import Simulator
+from ftnet.sim import BUFFER_OVERFLOWS, SOLVER_LIMITS, Simulator
 from ftnet.terrain import Terrain, height_map, height_map_points, heights_around
 
 
@@ -53,6 +53,7 @@ class Go1Env(VecEnv):
         self.max_episode_length_s = cfg.termination.episode_length_s
         self.max_episode_length = int(math.ceil(self.max_episode_length_s / self.dt))
         self._resample_steps = max(1, int(round(cfg.commands.resampling_time_s / self.dt)))
+        self._fixed_commands: torch.Tensor | None = None
         self.generator = torch.Generator(device=self.device)
         self.generator.manual_seed(cfg.seed)
 
@@ -245,7 +246,8 @@ class Go1Env(VecEnv):
         log.update({f"Episode_Monitor/{k}": self._ep_monitor_means[i] for i, k in enumerate(rm.monitor_names)})
         for i, k in enumerate(self.TERMINATION_CAUSES):
             log[f"Episode_Termination/{k}"] = self._ep_termination_means[i]
-        log["Sim/overflow_worlds"] = (self.sim.overflow != 0).sum().float()
+        log["Sim/overflow_worlds"] = ((self.sim.overflow & BUFFER_OVERFLOWS) != 0).sum().float()
+        log["Sim/solver_limit_worlds"] = ((self.sim.overflow & SOLVER_LIMITS) != 0).sum().float()
         log["Sim/nonfinite_resets"] = self.nonfinite_resets.float()
         self.extras["log"] = log
 
@@ -314,12 +316,15 @@ class Go1Env(VecEnv):
         )
         standing = torch.norm(cmd[:, :2], dim=1, keepdim=True) < c.standing_threshold
         cmd[:, :2] = torch.where(standing, 0.0, cmd[:, :2])
+        if self._fixed_commands is not None:
+            cmd = self._fixed_commands
         self.commands = torch.where(mask.unsqueeze(1), cmd, self.commands)
 
     def set_commands(self, cmd: torch.Tensor | tuple[float, float, float]) -> None:
-        """Fix the commands of every world (play and evaluation); resampling is then off."""
-        self.commands = torch.as_tensor(cmd, device=self.device, dtype=torch.float32).expand(self.num_envs, 3).clone()
-        self._resample_steps = 1 << 62
+        """Fix the commands of every world (play and evaluation): resampling and resets then keep them."""
+        self._fixed_commands = torch.as_tensor(cmd, device=self.device, dtype=torch.float32).expand(
+            self.num_envs, 3).clone()
+        self.commands = self._fixed_commands.clone()
 
     def set_faults(self, specs: list[FaultSpec]) -> None:
         """Script the motor faults of every world (play and evaluation); resets then keep them."""

@@ -1,6 +1,8 @@
-"""Figures from a play.py trajectory: Fig. 6 (velocity tracking through a failure) and Fig. 7 (gait diagram).
+"""Figures from a play.py trajectory: Fig. 6 (velocity tracking through a failure) and Fig. 7 (gait diagram);
+and learning curves from a training result.
 
-Both read the record list that ``play.py --json`` writes (t, cmd, base_lin_vel, contacts, alpha) and write PNGs.
+The first two read the record list that ``play.py --json`` writes (t, cmd, base_lin_vel, contacts, alpha); the
+learning curves read the ``learning_curve`` of ``scripts/collect_result.py`` ({tag: [[iteration, value], ...]}).
 """
 
 from __future__ import annotations
@@ -76,5 +78,26 @@ def gait_plot(records: list[dict], path: str | Path, title: str = "") -> Path:
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def learning_curve_plot(curves: dict[str, dict[str, list[list[float]]]], tags: list[str], path: str | Path,
+                        title: str = "") -> Path:
+    """One panel per tag, one line per run: ``curves`` maps a run label to its learning curve."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(tags), figsize=(3.6 * len(tags), 3), squeeze=False)
+    for ax, tag in zip(axes[0], tags):
+        for label, curve in curves.items():
+            pts = curve.get(tag, [])
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], lw=1, label=label)
+        ax.set_title(tag, fontsize=9)
+        ax.set_xlabel("iteration")
+    axes[0][0].legend(fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

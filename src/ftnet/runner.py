@@ -231,11 +231,13 @@ class FTNetRunner(OnPolicyRunner):
             raise CheckpointError(f"{path} does not fit this task's model ({type(e).__name__}: {str(e)[:300]})") from None
         rng = loaded.get("rng")
         if rng and (load_cfg is None or load_cfg.get("iteration", True)):
-            torch.set_rng_state(rng["torch"])
+            # generator states are CPU byte tensors; map_location may have moved them to a GPU
+            torch.set_rng_state(rng["torch"].cpu())
             if "cuda" in rng and torch.cuda.is_available() and len(rng["cuda"]) == torch.cuda.device_count():
-                torch.cuda.set_rng_state_all(rng["cuda"])
-            if rng["env"].device == self.env.generator.get_state().device:
-                self.env.generator.set_state(rng["env"])
+                torch.cuda.set_rng_state_all([s.cpu() for s in rng["cuda"]])
+            env_state = rng["env"].cpu()
+            if env_state.shape == self.env.generator.get_state().shape:
+                self.env.generator.set_state(env_state)
         return loaded["infos"]
 
     @property

@@ -32,13 +32,22 @@ def warp_device(device: str | torch.device) -> str:
     raise ValueError(f"unsupported device {device!r}: use 'cpu' or 'cuda[:N]'")
 
 
+_OT = mjw.OverflowType
+SOLVER_LIMITS = int(_OT.ITERATIONS | _OT.LS_ITERATIONS)
+"""mujoco_warp's overflow bits that only say the solver or its line search stopped at the iteration limit."""
+BUFFER_OVERFLOWS = int(_OT.ALL) & ~SOLVER_LIMITS
+"""The bits of a buffer that was too small (nconmax, njmax, broadphase, narrowphase, heightfield, ...): contacts or
+constraints were dropped and the world's physics is wrong."""
+
+
 class Simulator:
     """``num_envs`` copies of one MuJoCo model, stepped together by mujoco_warp.
 
     Attributes (torch views sharing memory with mujoco_warp's Data, shape (num_envs, ...)):
         qpos (N, nq), qvel (N, nv), qacc_warmstart (N, nv), ctrl (N, nu), actuator_force (N, nu),
         sensordata (N, nsensordata), xpos (N, nbody, 3), xipos (N, nbody, 3), geom_xpos (N, ngeom, 3),
-        overflow (N,); body_mass (1 or N, nbody) of the model.
+        overflow (N,), mujoco_warp's bitmask of the last policy step (BUFFER_OVERFLOWS, SOLVER_LIMITS);
+        body_mass (1 or N, nbody) of the model.
     """
 
     def __init__(
@@ -63,6 +72,9 @@ class Simulator:
         wp.init()
         with wp.ScopedDevice(self.wp_device):
             self.m = mjw.put_model(mjm, batch_sizes=batch_sizes)
+            # mujoco_warp prints a line from the kernel whenever a world hits the solver's iteration limit; that is
+            # routine with a limited iteration count, so those bits are kept in d.overflow but not printed
+            self.m.opt.warn_overflow = self.m.opt.warn_overflow & ~SOLVER_LIMITS
             self.d = mjw.make_data(mjm, nworld=self.num_envs, nconmax=self.nconmax, njmax=self.njmax)
         d = self.d
         self.qpos = wp.to_torch(d.qpos)
@@ -99,6 +111,7 @@ class Simulator:
         """Advance every world by ``decimation`` physics steps (one policy step)."""
         if self._graph is None and self.use_graph:
             self.compile()
+        self.overflow.zero_()  # the flags then describe this policy step (mujoco_warp only ever sets bits)
         if self._graph is not None:
             self._run(lambda: wp.capture_launch(self._graph))
         else:
