@@ -34,6 +34,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--run_name", default="", help="suffix of the run directory name")
     p.add_argument("--resume", action="store_true", help="continue from --load_run / --checkpoint")
     p.add_argument("--save_interval", type=int, default=None, help="iterations between checkpoints (task's: 50)")
+    p.add_argument("--adaptor_only", type=int, default=None, metavar="N",
+                   help="FT-Net tasks, with --resume: no PPO; N iterations of the adaptor phase on the loaded policy "
+                        "(rollouts driven by E_phi, E_phi regressed on E_theta's latent)")
     p.add_argument("--distributed", action="store_true",
                    help="multi-GPU under torchrun: one process per GPU (cuda:LOCAL_RANK), gradients all-reduced")
     return p.parse_args(argv)
@@ -54,6 +57,13 @@ def main(argv: list[str] | None = None) -> Path:
     if args.max_iterations is not None and args.max_iterations < 1:
         cli.fail(f"--max_iterations must be at least 1, got {args.max_iterations}")
     seed = (task.env.seed if args.seed is None else args.seed) + rank  # each GPU its own worlds and draws
+    if args.adaptor_only is not None:
+        if args.adaptor_only < 1:
+            cli.fail(f"--adaptor_only must be at least 1, got {args.adaptor_only}")
+        if not args.resume:
+            cli.fail("--adaptor_only needs --resume (the policy whose adaptor is trained)")
+        if task.train.adaptor is None:
+            cli.fail(f"--adaptor_only: task {task.name} has no adaptor (not an FT-Net policy)")
     if args.save_interval is not None and args.save_interval < 1:
         cli.fail(f"--save_interval must be at least 1, got {args.save_interval}")
     exp_dir = cli.experiment_dir(args.logdir, task)
@@ -100,7 +110,8 @@ def main(argv: list[str] | None = None) -> Path:
         except CheckpointError as e:
             shutil.rmtree(log_dir, ignore_errors=True)  # no partial output for a failed start
             cli.fail(str(e))
-        runner.current_learning_iteration += 1  # continue after the saved iteration, not repeat it
+        if args.adaptor_only is None:  # (the adaptor phase itself starts after the current iteration)
+            runner.current_learning_iteration += 1  # continue after the saved iteration, not repeat it
         print(f"[ftnet] resumed from {resume_path} at iteration {runner.current_learning_iteration}")
     # SIGTERM (`timeout`, a scheduler) and SIGINT end the run like Ctrl-C: checkpoint, flushed logs, summary
     signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -109,8 +120,12 @@ def main(argv: list[str] | None = None) -> Path:
     first_it = runner.current_learning_iteration
     interrupted = False
     try:
-        runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
-        done_its = train_cfg.max_iterations + after
+        if args.adaptor_only is not None:
+            runner.adapt(args.adaptor_only)
+            done_its = after = args.adaptor_only
+        else:
+            runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
+            done_its = train_cfg.max_iterations + after
     except KeyboardInterrupt:  # Ctrl-C or `timeout -s INT`: keep what was learnt, resumable with --resume
         interrupted = True
         done_its = runner.current_learning_iteration - first_it + (runner.current_learning_iteration > first_it)

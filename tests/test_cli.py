@@ -75,6 +75,11 @@ def test_bad_arguments_exit_2(tmp_path):
     assert r.returncode == 2 and "not found" in r.stderr
     r = _run("play.py", "--cmd", "1,2", "--device", "cpu")
     assert r.returncode == 2
+    r = _run("train.py", "--task", "go1_ft", "--adaptor_only", "5", "--device", "cpu", "--logdir", str(tmp_path))
+    assert r.returncode == 2 and "needs --resume" in r.stderr
+    r = _run("train.py", "--task", "go1_flat", "--adaptor_only", "5", "--resume", "--device", "cpu",
+             "--logdir", str(tmp_path))
+    assert r.returncode == 2 and "has no adaptor" in r.stderr
 
 
 def test_corrupted_checkpoint_and_wrong_task_exit_2(run_dir, tmp_path):

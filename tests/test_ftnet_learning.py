@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import sys
 from pathlib import Path
 
@@ -133,13 +134,24 @@ def test_checkpoint_holds_the_adaptor_and_resume_continues(ft_run):
     assert float(step1) > float(step0)
 
 
+def test_adaptor_only_trains_the_adaptor_and_nothing_else(ft_run):
+    """train.py --adaptor_only 2: E_phi changes, the policy, E_theta and the critic are bit-identical."""
+    ckpt = torch.load(ft_run / "model_1.pt", weights_only=False)
+    d = train.main(["--task", "go1_ft", "--num_envs", "4", "--device", "cpu", "--logdir", str(ft_run.parents[1]),
+                    "--resume", "--load_run", ft_run.name, "--adaptor_only", "2", "--run_name", "adapt"])
+    new = torch.load(d / "model_3.pt", weights_only=False)  # two adaptor iterations after the saved iteration 1
+    a, b = ckpt["actor_state_dict"], new["actor_state_dict"]
+    assert any(not torch.equal(a[k], b[k]) for k in a if k.startswith("adaptor."))
+    assert all(torch.equal(a[k], b[k]) for k in a if not k.startswith("adaptor."))
+    assert all(torch.equal(v, new["critic_state_dict"][k]) for k, v in ckpt["critic_state_dict"].items())
+    assert json.loads((d / "summary.json").read_text())["adaptor_only_iterations"] == 2
+
+
 def test_play_latent_and_export(ft_run, tmp_path):
     out = tmp_path / "p.json"
     play.main(["--task", "go1_ft", "--logdir", str(ft_run.parents[1]), "--load_run", ft_run.name, "--steps", "3",
                "--fault", "FR_calf=0.0@0.02", "--json", str(out), "--export", str(tmp_path / "exp"),
                "--device", "cpu"])
-    import json
-
     recs = json.loads(out.read_text())["records"]
     assert len(recs[0]["latent"]) == 8 and len(recs[0]["alpha"]) == 12
     assert recs[0]["alpha"][2] == 1.0 and recs[-1]["alpha"][2] == 0.0  # FR_calf fails at t = 0.02 s

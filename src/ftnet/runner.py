@@ -249,6 +249,19 @@ class FTNetRunner(OnPolicyRunner):
         if self.is_ftnet and self.alg.adaptor_schedule == "after" and self.adaptor_iterations > 0:
             self.learn_adaptor(self.adaptor_iterations)
 
+    def adapt(self, iterations: int) -> None:
+        """Only the adaptor phase, on the policy loaded: ``iterations`` of :meth:`learn_adaptor` from random episode
+        lengths, with its own TensorBoard log and a final checkpoint (``train.py --adaptor_only``)."""
+        if not self.is_ftnet:
+            raise ValueError("the adaptor phase needs an FT-Net actor")
+        self.env.episode_length_buf = torch.randint_like(self.env.episode_length_buf,
+                                                         high=int(self.env.max_episode_length))
+        self.alg.train_mode()
+        self.logger.init_logging_writer()
+        self.learn_adaptor(iterations)
+        if self.logger.writer is not None:
+            self.logger.writer.flush()
+
     def learn_adaptor(self, iterations: int) -> None:
         """Phase 2 of the RMA pipeline: the policy and E_theta frozen, rollouts driven by E_phi, E_phi regressed
         on them. Logs ``Loss/adaptor`` and ``Loss/latent_gap`` after the PPO iterations."""
