@@ -33,7 +33,8 @@ def test_pngs_written(tmp_path):
 
 
 def test_learning_curve_png_has_a_panel_per_tag(tmp_path):
-    curve = {"Train/mean_reward": [[i, 0.1 * i] for i in range(10)], "Loss/adaptor": [[i, 1.0 / (i + 1)] for i in range(10)]}
+    curve = {"Train/mean_reward": [[i, 0.1 * i] for i in range(10)],
+             "Loss/adaptor": [[i, 1.0 / (i + 1)] for i in range(10)]}
     path = learning_curve_plot({"a": curve, "b": curve}, ["Train/mean_reward", "Loss/adaptor"], tmp_path / "c.png")
     w, h = Image.open(path).size
     assert w == int(2 * 3.6 * 110) and h == int(3 * 110)

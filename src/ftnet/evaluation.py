@@ -135,7 +135,8 @@ def final_deviation(env, policy, alpha: float, cfg: EvalCfg) -> dict:
 
 def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, walk_s: float) -> dict:
     """Complete failure (alpha = 0) at ``onset_s``; per world: recovered (upright within ``recovery_s``, never
-    fell, and upright at every step after the recovery window) and, over the ``walk_s`` after the recovery window, the mean forward speed."""
+    fell, and upright at every step after the recovery window) and, over the ``walk_s`` after the recovery
+    window, the mean forward speed."""
     _script_calf_faults(env, 0.0, cfg.onset_s)
     start_trials(env, cmd)
     n, dt = env.num_envs, env.dt

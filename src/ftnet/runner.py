@@ -231,7 +231,8 @@ class FTNetRunner(OnPolicyRunner):
             raise CheckpointError(f"{path} does not fit this task's model ({type(e).__name__}: {str(e)[:300]})") from None
         rng = loaded.get("rng")
         if rng and (load_cfg is None or load_cfg.get("iteration", True)):
-            # generator states are CPU byte tensors; map_location may have moved them to a GPU
+            # generator states are CPU byte tensors; map_location may have moved them to a GPU. The env's
+            # generator state is restored only onto a generator of the same kind (CPU and CUDA states differ)
             torch.set_rng_state(rng["torch"].cpu())
             if "cuda" in rng and torch.cuda.is_available() and len(rng["cuda"]) == torch.cuda.device_count():
                 torch.cuda.set_rng_state_all([s.cpu() for s in rng["cuda"]])
