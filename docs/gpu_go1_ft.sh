@@ -46,7 +46,7 @@ for job in "$@"; do
     timeout --preserve-status -k 60 "$TRAIN_S" python3 train.py --task "$task" --num_envs "$NUM_ENVS" --seed 1 --logdir "$RUNS" \
       --save_interval 25 "${args[@]}" >> "$OUT/train_$task.log" 2>&1 || rc=$?
     # a SIGTERM that lands while a finished run is exiting still leaves its summary.json: that is a success
-    run=$(ls -td "$RUNS/$task"/*_gpu | head -1)
+    run=$({ ls -td "$RUNS/$task"/*_gpu 2>/dev/null || true; } | head -1)
     if [ "$rc" -ne 0 ] && [ ! -f "$run/summary.json" ]; then tail -30 "$OUT/train_$task.log"; exit 1; fi
     grep -E "^\[ftnet\]" "$OUT/train_$task.log" | tail -4
     grep -E "Mean reward|Loss/adaptor|Iteration time" "$OUT/train_$task.log" | tail -3 || true
