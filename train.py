@@ -37,6 +37,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--adaptor_only", type=int, default=None, metavar="N",
                    help="FT-Net tasks, with --resume: no PPO; N iterations of the adaptor phase on the loaded policy "
                         "(rollouts driven by E_phi, E_phi regressed on E_theta's latent)")
+    p.add_argument("--adaptor_iterations", type=int, default=None, metavar="N",
+                   help="FT-Net tasks: iterations of the adaptor phase after PPO (default: the task's "
+                        "AdaptorCfg.after_iterations; 0: none)")
     p.add_argument("--distributed", action="store_true",
                    help="multi-GPU under torchrun: one process per GPU (cuda:LOCAL_RANK), gradients all-reduced")
     return p.parse_args(argv)
@@ -64,6 +67,8 @@ def main(argv: list[str] | None = None) -> Path:
             cli.fail("--adaptor_only needs --resume (the policy whose adaptor is trained)")
         if task.train.adaptor is None:
             cli.fail(f"--adaptor_only: task {task.name} has no adaptor (not an FT-Net policy)")
+    if args.adaptor_iterations is not None and args.adaptor_iterations < 0:
+        cli.fail(f"--adaptor_iterations must be at least 0, got {args.adaptor_iterations}")
     if args.save_interval is not None and args.save_interval < 1:
         cli.fail(f"--save_interval must be at least 1, got {args.save_interval}")
     exp_dir = cli.experiment_dir(args.logdir, task)
@@ -81,6 +86,9 @@ def main(argv: list[str] | None = None) -> Path:
         train_cfg = dataclasses.replace(train_cfg, max_iterations=args.max_iterations)
     if args.save_interval is not None:
         train_cfg = dataclasses.replace(train_cfg, save_interval=args.save_interval)
+    if args.adaptor_iterations is not None and train_cfg.adaptor is not None:
+        train_cfg = dataclasses.replace(train_cfg, adaptor=dataclasses.replace(
+            train_cfg.adaptor, after_iterations=args.adaptor_iterations))
     rsl_cfg = train_cfg.to_rsl_rl()
 
     stamp = datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
@@ -100,7 +108,7 @@ def main(argv: list[str] | None = None) -> Path:
     env = Go1Env(env_cfg, device)
     print(f"[ftnet] {task.name}: {num_envs} worlds on {device}; physics graph ready in {env.sim.compile_time_s:.1f} s")
     adaptor = train_cfg.adaptor
-    after = adaptor.after_iterations if adaptor is not None and adaptor.schedule == "after" else 0
+    after = adaptor.after_iterations if adaptor is not None else 0  # the adaptor phase after PPO
     runner = FTNetRunner(env, rsl_cfg, log_dir=str(log_dir) if is_main else None, device=device,
                          adaptor_iterations=after,
                          task_name=task.name)

@@ -25,11 +25,13 @@ TASK = TaskCfg(
         # overflow is logged as Sim/overflow_worlds
         sim=SimCfg(nconmax=32, njmax=128),
     ),
-    # FT-Net: pi and E_theta by PPO, E_phi regressed concurrently (Fig. 2); the critic also sees mu
+    # FT-Net: pi and E_theta by PPO, E_phi regressed concurrently (Fig. 2); the critic also sees mu. PPO ends
+    # with 150 iterations of E_phi on its own rollouts (policy frozen): without them E_phi, regressed only on
+    # E_theta-driven states, lets the deployed policy drift (ftnet.runner's docstring has the measurement)
     train=TrainCfg(
         experiment_name="go1_ft",
         max_iterations=2000,
-        adaptor=AdaptorCfg(),
+        adaptor=AdaptorCfg(after_iterations=150),
         critic_obs_groups=("critic", "privileged"),
     ),
 )

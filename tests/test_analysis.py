@@ -57,7 +57,7 @@ def test_analysis_command(tmp_path):
 
     logdir = tmp_path / "logs"
     train.main(["--task", "go1_ft", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu",
-                "--logdir", str(logdir)])
+                "--adaptor_iterations", "0", "--logdir", str(logdir)])
     out = analysis.main(["--task", "go1_ft", "--logdir", str(logdir), "--device", "cpu", "--steps", "60",
                          "--onset_s", "0.4", "--out", str(tmp_path / "fig")])
     for name in ("fig4_tsne.png", "fig5b_alpha.png", "fig5c_attribution.png", "analysis.json"):

@@ -115,7 +115,7 @@ def test_export_matches_eager(ft_runner, tmp_path):
 def ft_run(tmp_path_factory):
     logdir = tmp_path_factory.mktemp("ftlogs")
     d = train.main(["--task", "go1_ft", "--num_envs", "4", "--max_iterations", "2", "--device", "cpu",
-                    "--logdir", str(logdir), "--run_name", "ft"])
+                    "--adaptor_iterations", "0", "--logdir", str(logdir), "--run_name", "ft"])
     return d
 
 
@@ -145,6 +145,21 @@ def test_adaptor_only_trains_the_adaptor_and_nothing_else(ft_run):
     assert all(torch.equal(a[k], b[k]) for k in a if not k.startswith("adaptor."))
     assert all(torch.equal(v, new["critic_state_dict"][k]) for k, v in ckpt["critic_state_dict"].items())
     assert json.loads((d / "summary.json").read_text())["adaptor_only_iterations"] == 2
+
+
+def test_training_ends_with_the_adaptor_phase(tmp_path):
+    """go1_ft's training: PPO, then AdaptorCfg.after_iterations (here --adaptor_iterations 2) of E_phi on its own
+    rollouts: E_phi changes after the last PPO iteration, nothing else does."""
+    d = train.main(["--task", "go1_ft", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu",
+                    "--adaptor_iterations", "2", "--logdir", str(tmp_path), "--run_name", "phase"])
+    last_ppo = torch.load(d / "model_0.pt", weights_only=False)
+    final = torch.load(d / "model_2.pt", weights_only=False)  # iterations 1 and 2 are the adaptor phase
+    a, b = last_ppo["actor_state_dict"], final["actor_state_dict"]
+    assert any(not torch.equal(a[k], b[k]) for k in a if k.startswith("adaptor."))
+    assert all(torch.equal(a[k], b[k]) for k in a if not k.startswith("adaptor."))
+    summary = json.loads((d / "summary.json").read_text())
+    assert summary["iterations"] == 3 and summary["adaptor_only_iterations"] == 2
+    assert summary["env_steps"] == 3 * 24 * 4
 
 
 def test_play_latent_and_export(ft_run, tmp_path):

@@ -7,8 +7,11 @@ Per task and world count it measures, on one device, in env steps per second at 
 * ``physics_steps_per_s``: the captured graph of ``decimation`` physics steps alone, joint targets written in place
   (the ceiling for that task's scene: same terrain, per-world gains where the task has faults);
 * ``env_steps_per_s``: ``env.step()`` with random actions (physics plus the env's post-processing);
-* ``train_steps_per_s`` (with ``--train_iterations``): rsl-rl iterations of collection and PPO update;
-* ``ppo_only_ms_per_iter`` (with ``--ppo_only_iterations``): rsl-rl's loop with a trivial env (no physics);
+* ``train_steps_per_s`` (with ``--train_iterations``): rsl-rl iterations of collection and PPO update, and where
+  their time goes: ``train_collect_s_per_iter`` (physics, env post-processing, act and storage),
+  ``train_update_s_per_iter`` (PPO) and ``train_adaptor_s_per_iter`` (E_phi's regression);
+* ``ppo_only_ms_per_iter`` (with ``--ppo_only_iterations``): rsl-rl's loop with a trivial env (no physics), with
+  our :class:`ftnet.ppo.SyncFreePPO`, and ``ppo_only_stock_ms_per_iter`` with rsl-rl's own ``PPO``;
 
 plus the GPU memory in use and the first-step compile time. Nothing here is asserted: it prints and writes JSON.
 """
@@ -73,20 +76,35 @@ class TrivialEnv:
         return self.get_observations(), torch.randn(self.num_envs, device=self.device), dones, extras
 
 
-def bench_ppo_only(num_envs: int, device: str, iterations: int) -> float:
-    """ms per rsl-rl iteration (24 steps of act/store, 5 epochs x 4 mini-batches) with the trivial env."""
+def bench_ppo_only(num_envs: int, device: str, iterations: int, algorithm: str | None = None) -> float:
+    """ms per rsl-rl iteration (24 steps of act/store, 5 epochs x 4 mini-batches) with the trivial env, with the
+    task's algorithm (SyncFreePPO) or ``algorithm`` (e.g. "PPO": rsl-rl's own)."""
     from rsl_rl.runners import OnPolicyRunner
 
     from ftnet.registry import load_task
 
-    runner = OnPolicyRunner(TrivialEnv(num_envs, device), load_task("go1_flat").train.to_rsl_rl(), log_dir=None,
-                            device=device)
+    cfg = load_task("go1_flat").train.to_rsl_rl()
+    if algorithm is not None:
+        cfg["algorithm"]["class_name"] = algorithm
+    runner = OnPolicyRunner(TrivialEnv(num_envs, device), cfg, log_dir=None, device=device)
     runner.learn(2)
     _sync(device)
     t0 = time.perf_counter()
     runner.learn(iterations)
     _sync(device)
     return 1000.0 * (time.perf_counter() - t0) / iterations
+
+
+def _timed(fn, spent: dict, key: str, device: str):
+    def timed(*args, **kwargs):
+        _sync(device)
+        t0 = time.perf_counter()
+        result = fn(*args, **kwargs)
+        _sync(device)
+        spent[key] += time.perf_counter() - t0
+        return result
+
+    return timed
 
 
 def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_iterations: int) -> dict:
@@ -127,13 +145,21 @@ def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_ite
 
         runner = FTNetRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device, task_name=task_name)
         runner.learn(1)  # warm-up
+        spent = {"update": 0.0, "adaptor": 0.0}
+        for name, key in (("update", "update"), ("update_adaptor", "adaptor")):
+            if hasattr(runner.alg, name):  # time it between two synchronisations (one pair per iteration)
+                setattr(runner.alg, name, _timed(getattr(runner.alg, name), spent, key, device))
         _sync(device)
         t0 = time.perf_counter()
         runner.learn(train_iterations)
         _sync(device)
+        total = time.perf_counter() - t0
         n = train_iterations * task.train.num_steps_per_env * num_envs
-        row["train_steps_per_s"] = n / (time.perf_counter() - t0)
+        row["train_steps_per_s"] = n / total
         row["train_over_physics"] = row["train_steps_per_s"] / row["physics_steps_per_s"]
+        row["train_collect_s_per_iter"] = (total - spent["update"]) / train_iterations
+        row["train_update_s_per_iter"] = (spent["update"] - spent["adaptor"]) / train_iterations
+        row["train_adaptor_s_per_iter"] = spent["adaptor"] / train_iterations
         del runner
     row["gpu_mem_gb"] = _gpu_mem_gb(device)
     del env
@@ -169,13 +195,19 @@ def main(argv: list[str] | None = None) -> dict:
             mem = f"{r['gpu_mem_gb']:>8.1f}" if r["gpu_mem_gb"] is not None else f"{'-':>8}"
             print(f"{task:<16}{n:>7}{r['physics_steps_per_s']:>13.0f}{r['env_steps_per_s']:>13.0f}"
                   f"{r['env_over_physics']:>10.2f}{train}{mem}{r['compile_s']:>11.1f}", flush=True)
+            if "train_steps_per_s" in r:
+                print(f"  per iteration: collect {r['train_collect_s_per_iter']:.3f} s, PPO update "
+                      f"{r['train_update_s_per_iter']:.3f} s, adaptor {r['train_adaptor_s_per_iter']:.3f} s",
+                      flush=True)
     if args.ppo_only_iterations > 0:
         for n in args.num_envs:
             ms = bench_ppo_only(n, device, args.ppo_only_iterations)
-            print(f"PPO loop alone, trivial env, {n} worlds: {ms:.1f} ms per iteration", flush=True)
+            stock = bench_ppo_only(n, device, args.ppo_only_iterations, algorithm="PPO")
+            print(f"PPO loop alone, trivial env, {n} worlds: {ms:.1f} ms per iteration (rsl-rl's PPO: {stock:.1f})",
+                  flush=True)
             for r in rows:
                 if r["num_envs"] == n:
-                    r["ppo_only_ms_per_iter"] = ms
+                    r["ppo_only_ms_per_iter"], r["ppo_only_stock_ms_per_iter"] = ms, stock
     out = {"card": card, "date": date.today().isoformat(), "steps": args.steps, "rows": rows}
     if args.json:
         with open(args.json, "w") as f:

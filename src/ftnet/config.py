@@ -241,9 +241,11 @@ class AdaptorCfg:
     """Passes of the adaptor regression over each rollout."""
     mini_batches: int = 4
     schedule: str = "concurrent"
-    """"concurrent": E_phi regresses e_theta in every PPO iteration (FT-Net); "after": only after PPO, for
-    ``after_iterations`` iterations on rollouts of the frozen policy (the two-phase RMA pipeline, EncNetParam)."""
+    """"concurrent": E_phi regresses e_theta in every PPO iteration (FT-Net); "after": only in the adaptor phase
+    after PPO (the two-phase RMA pipeline, EncNetParam)."""
     after_iterations: int = 0
+    """Iterations of the adaptor phase that follows PPO, with either schedule: policy and E_theta frozen, rollouts
+    driven by E_phi, E_phi regressed on them (:meth:`ftnet.runner.FTNetRunner.learn_adaptor`)."""
     rollout_latent: str = "encoder"
     """Latent driving the rollouts: "encoder" (the paper), "adaptor", or "schedule" (E_phi's share of the
     samples grows linearly from 0 to 1 over ``schedule_iterations``)."""
@@ -285,7 +287,7 @@ class TrainCfg:
             "obs_normalization": self.obs_normalization,
             "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": self.init_noise_std},
         }
-        algorithm = {"class_name": "PPO", **dataclasses.asdict(self.ppo)}
+        algorithm = {"class_name": "ftnet.ppo:SyncFreePPO", **dataclasses.asdict(self.ppo)}
         if self.adaptor is not None:
             a = self.adaptor
             actor.update(class_name="ftnet.models:FTNetActor", latent_dim=a.latent_dim,

@@ -7,6 +7,12 @@ loss and its own Adam optimiser (Sec. III-C: "optimizing the policy and the onli
 updates during PPO, then ``adaptor_iterations`` of adaptor-only regression on rollouts of the frozen policy
 driven by E_phi, run by :meth:`FTNetRunner.learn`.
 
+FT-Net's concurrent schedule may end with such an adaptor phase too (``AdaptorCfg.after_iterations``; go1_ft
+does). Regressed only on rollouts that E_theta drives, E_phi never sees the states its own errors lead to, and
+the deployed policy drifts there (measured on go1_ft at 197 M steps: healthy walking at 0.057 m/s with E_phi
+against 0.315 m/s with E_theta; docs/results/go1_ft.json). A short phase on E_phi-driven rollouts of the
+frozen policy (DAgger-style) closes that gap.
+
 Which latent drives the rollouts is ``rollout_latent``: "encoder" (the paper: E_phi is used at deployment),
 "adaptor", or "schedule" (the share of rollout samples driven by E_phi grows linearly from 0 to 1 between the
 iterations of ``schedule_iterations``).
@@ -23,15 +29,16 @@ from pathlib import Path
 import torch
 import torch.nn.functional as F
 
-from rsl_rl.algorithms import PPO
 from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
 from ftnet.models import DeployPolicy, FTNetActor
+from ftnet.ppo import SyncFreePPO
 
 
-class FTNetPPO(PPO):
-    """PPO with FT-Net's adaptor update; its actor must be an :class:`FTNetActor`."""
+class FTNetPPO(SyncFreePPO):
+    """PPO (rsl-rl's, without host synchronisation: :mod:`ftnet.ppo`) with FT-Net's adaptor update; its actor must
+    be an :class:`FTNetActor`."""
 
     def __init__(
         self,
@@ -109,7 +116,8 @@ class FTNetPPO(PPO):
                 total_gap += torch.linalg.norm(pred.detach() - target, dim=-1).mean()
                 count += 1
         actor.adaptor.zero_grad(set_to_none=True)
-        return {"adaptor": (total_loss / count).item(), "latent_gap": (total_gap / count).item()}
+        loss, gap = (torch.stack([total_loss, total_gap]) / count).tolist()  # one host synchronisation
+        return {"adaptor": loss, "latent_gap": gap}
 
     # --- checkpoints ---------------------------------------------------------------------------------------------
     def save(self) -> dict:
@@ -247,7 +255,7 @@ class FTNetRunner(OnPolicyRunner):
 
     def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False) -> None:
         super().learn(num_learning_iterations, init_at_random_ep_len)
-        if self.is_ftnet and self.alg.adaptor_schedule == "after" and self.adaptor_iterations > 0:
+        if self.is_ftnet and self.adaptor_iterations > 0:
             self.learn_adaptor(self.adaptor_iterations)
 
     def adapt(self, iterations: int) -> None:
@@ -264,8 +272,10 @@ class FTNetRunner(OnPolicyRunner):
             self.logger.writer.flush()
 
     def learn_adaptor(self, iterations: int) -> None:
-        """Phase 2 of the RMA pipeline: the policy and E_theta frozen, rollouts driven by E_phi, E_phi regressed
-        on them. Logs ``Loss/adaptor`` and ``Loss/latent_gap`` after the PPO iterations."""
+        """The adaptor phase (phase 2 of the RMA pipeline; FT-Net's closing phase): the policy and E_theta frozen,
+        rollouts driven by E_phi, E_phi regressed on them. Logs ``Loss/adaptor``, ``Loss/latent_gap`` and
+        ``Adaptor/mean_reward`` (the deployable policy's return: each world's last finished episode) after the
+        PPO iterations."""
         alg = self.alg
         alg._raw_actor.latent_source = "adaptor"
         obs = self.env.get_observations().to(self.device)
@@ -277,13 +287,18 @@ class FTNetRunner(OnPolicyRunner):
                     obs, rewards, dones, extras = self.env.step(actions.to(self.env.device))
                     obs, rewards, dones = obs.to(self.device), rewards.to(self.device), dones.to(self.device)
                     alg.process_env_step(obs, rewards, dones, extras)
+                    self.logger.process_env_step(rewards, dones, {})
             losses = alg.update_adaptor()
             alg.storage.clear()
+            means = self.logger.episode_means() if self.logger.writer is not None else None
+            reward = f", mean reward {means[0]:.2f}" if means else ""
             print(f"[ftnet] adaptor phase {it - start + 1}/{iterations}: loss {losses['adaptor']:.5f}, "
-                  f"latent gap {losses['latent_gap']:.4f}")
+                  f"latent gap {losses['latent_gap']:.4f}{reward}")
             if self.logger.writer is not None:
                 self.logger.writer.add_scalar("Loss/adaptor", losses["adaptor"], it)
                 self.logger.writer.add_scalar("Loss/latent_gap", losses["latent_gap"], it)
+                if means:
+                    self.logger.writer.add_scalar("Adaptor/mean_reward", means[0], it)
             self.current_learning_iteration = it
         if self.logger.writer is not None:
             self.save(os.path.join(self.logger.log_dir, f"model_{self.current_learning_iteration}.pt"))
