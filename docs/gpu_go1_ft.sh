@@ -8,6 +8,8 @@
 # Jobs:
 #   bench        python -m ftnet.bench: physics ceiling, env.step, training iteration, PPO alone (BENCH_ENVS)
 #   train:TASK   NUM_ENVS worlds (default 8192), seed 1, towards ITERS iterations (default 1000), TRAIN_S seconds
+#   adapt:TASK   the adaptor phase alone (ADAPT_ITERS, default 150) on the checkpoint run FROM (a directory), e.g.
+#                FROM=docs/results/go1_ft_h100_197M: what a full training's last 150 iterations do
 #   play:TASK    20 s at 0.35 m/s with FR_calf alpha = 0 at 10 s; TASK.json (summary, play, learning curve of all
 #                chunks) and the last checkpoint TASK_model.pt into $OUT
 #   eval         Table II (+ Fig. 8 on EVAL_TERRAINS, default "slope cobble steps") over every variant trained here
@@ -50,6 +52,14 @@ for job in "$@"; do
     if [ "$rc" -ne 0 ] && [ ! -f "$run/summary.json" ]; then tail -30 "$OUT/train_$task.log"; exit 1; fi
     grep -E "^\[ftnet\]" "$OUT/train_$task.log" | tail -4
     grep -E "Mean reward|Loss/adaptor|Iteration time" "$OUT/train_$task.log" | tail -3 || true
+    ;;
+  adapt:*)
+    task=${job#adapt:}
+    python3 train.py --task "$task" --num_envs "$NUM_ENVS" --seed 1 --logdir "$RUNS" --resume --load_run "$FROM" \
+      --adaptor_only "${ADAPT_ITERS:-150}" --run_name gpu >> "$OUT/adapt_$task.log" 2>&1 \
+      || { tail -30 "$OUT/adapt_$task.log"; exit 1; }
+    grep -E "^\[ftnet\]" "$OUT/adapt_$task.log" | sed -n '1p;$p'
+    grep -E "adaptor phase" "$OUT/adapt_$task.log" | sed -n '1p;$p'
     ;;
   play:*)
     task=${job#play:}

@@ -184,12 +184,21 @@ def main(argv: list[str] | None = None) -> dict:
     if device == "cpu":
         torch.set_num_threads(1)
     card = torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu"
+    ppo = {}  # the PPO loop alone first: the cheapest figures, kept if the run is cut short
+    if args.ppo_only_iterations > 0:
+        for n in args.num_envs:
+            ppo[n] = (bench_ppo_only(n, device, args.ppo_only_iterations),
+                      bench_ppo_only(n, device, args.ppo_only_iterations, algorithm="PPO"))
+            print(f"PPO loop alone, trivial env, {n} worlds: {ppo[n][0]:.1f} ms per iteration (rsl-rl's PPO: "
+                  f"{ppo[n][1]:.1f})", flush=True)
     rows = []
     print(f"{'task':<16}{'envs':>7}{'physics/s':>13}{'env/s':>13}{'env/phys':>10}{'train/s':>13}{'mem GB':>8}"
           f"{'compile s':>11}")
     for task in args.tasks:
         for n in args.num_envs:
             r = bench_task(task, n, device, args.steps, args.train_iterations)
+            if n in ppo:
+                r["ppo_only_ms_per_iter"], r["ppo_only_stock_ms_per_iter"] = ppo[n]
             rows.append(r)
             train = f"{r['train_steps_per_s']:>13.0f}" if "train_steps_per_s" in r else f"{'-':>13}"
             mem = f"{r['gpu_mem_gb']:>8.1f}" if r["gpu_mem_gb"] is not None else f"{'-':>8}"
@@ -199,15 +208,12 @@ def main(argv: list[str] | None = None) -> dict:
                 print(f"  per iteration: collect {r['train_collect_s_per_iter']:.3f} s, PPO update "
                       f"{r['train_update_s_per_iter']:.3f} s, adaptor {r['train_adaptor_s_per_iter']:.3f} s",
                       flush=True)
-    if args.ppo_only_iterations > 0:
-        for n in args.num_envs:
-            ms = bench_ppo_only(n, device, args.ppo_only_iterations)
-            stock = bench_ppo_only(n, device, args.ppo_only_iterations, algorithm="PPO")
-            print(f"PPO loop alone, trivial env, {n} worlds: {ms:.1f} ms per iteration (rsl-rl's PPO: {stock:.1f})",
-                  flush=True)
-            for r in rows:
-                if r["num_envs"] == n:
-                    r["ppo_only_ms_per_iter"], r["ppo_only_stock_ms_per_iter"] = ms, stock
+            _write(args, card, rows)
+    return _write(args, card, rows)
+
+
+def _write(args, card: str, rows: list[dict]) -> dict:
+    """The JSON so far (written after every row: a run cut short keeps what it measured)."""
     out = {"card": card, "date": date.today().isoformat(), "steps": args.steps, "rows": rows}
     if args.json:
         with open(args.json, "w") as f:
