@@ -10,8 +10,7 @@ Per task and world count it measures, on one device, in env steps per second at 
 * ``train_steps_per_s`` (with ``--train_iterations``): rsl-rl iterations of collection and PPO update, and where
   their time goes: ``train_collect_s_per_iter`` (physics, env post-processing, act and storage),
   ``train_update_s_per_iter`` (PPO) and ``train_adaptor_s_per_iter`` (E_phi's regression);
-* ``ppo_only_ms_per_iter`` (with ``--ppo_only_iterations``): rsl-rl's loop with a trivial env (no physics), with
-  our :class:`ftnet.ppo.SyncFreePPO`, and ``ppo_only_stock_ms_per_iter`` with rsl-rl's own ``PPO``;
+* ``ppo_only_ms_per_iter`` (with ``--ppo_only_iterations``): rsl-rl's loop with a trivial env (no physics);
 
 plus the GPU memory in use and the first-step compile time. Nothing here is asserted: it prints and writes JSON.
 """
@@ -76,17 +75,14 @@ class TrivialEnv:
         return self.get_observations(), torch.randn(self.num_envs, device=self.device), dones, extras
 
 
-def bench_ppo_only(num_envs: int, device: str, iterations: int, algorithm: str | None = None) -> float:
-    """ms per rsl-rl iteration (24 steps of act/store, 5 epochs x 4 mini-batches) with the trivial env, with the
-    task's algorithm (SyncFreePPO) or ``algorithm`` (e.g. "PPO": rsl-rl's own)."""
+def bench_ppo_only(num_envs: int, device: str, iterations: int) -> float:
+    """ms per rsl-rl iteration (24 steps of act/store, 5 epochs x 4 mini-batches) with the trivial env."""
     from rsl_rl.runners import OnPolicyRunner
 
     from ftnet.registry import load_task
 
-    cfg = load_task("go1_flat").train.to_rsl_rl()
-    if algorithm is not None:
-        cfg["algorithm"]["class_name"] = algorithm
-    runner = OnPolicyRunner(TrivialEnv(num_envs, device), cfg, log_dir=None, device=device)
+    runner = OnPolicyRunner(TrivialEnv(num_envs, device), load_task("go1_flat").train.to_rsl_rl(), log_dir=None,
+                            device=device)
     runner.learn(2)
     _sync(device)
     t0 = time.perf_counter()
@@ -187,10 +183,8 @@ def main(argv: list[str] | None = None) -> dict:
     ppo = {}  # the PPO loop alone first: the cheapest figures, kept if the run is cut short
     if args.ppo_only_iterations > 0:
         for n in args.num_envs:
-            ppo[n] = (bench_ppo_only(n, device, args.ppo_only_iterations),
-                      bench_ppo_only(n, device, args.ppo_only_iterations, algorithm="PPO"))
-            print(f"PPO loop alone, trivial env, {n} worlds: {ppo[n][0]:.1f} ms per iteration (rsl-rl's PPO: "
-                  f"{ppo[n][1]:.1f})", flush=True)
+            ppo[n] = bench_ppo_only(n, device, args.ppo_only_iterations)
+            print(f"PPO loop alone, trivial env, {n} worlds: {ppo[n]:.1f} ms per iteration", flush=True)
     rows = []
     print(f"{'task':<16}{'envs':>7}{'physics/s':>13}{'env/s':>13}{'env/phys':>10}{'train/s':>13}{'mem GB':>8}"
           f"{'compile s':>11}")
@@ -198,7 +192,7 @@ def main(argv: list[str] | None = None) -> dict:
         for n in args.num_envs:
             r = bench_task(task, n, device, args.steps, args.train_iterations)
             if n in ppo:
-                r["ppo_only_ms_per_iter"], r["ppo_only_stock_ms_per_iter"] = ppo[n]
+                r["ppo_only_ms_per_iter"] = ppo[n]
             rows.append(r)
             train = f"{r['train_steps_per_s']:>13.0f}" if "train_steps_per_s" in r else f"{'-':>13}"
             mem = f"{r['gpu_mem_gb']:>8.1f}" if r["gpu_mem_gb"] is not None else f"{'-':>8}"

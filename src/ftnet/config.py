@@ -287,7 +287,7 @@ class TrainCfg:
             "obs_normalization": self.obs_normalization,
             "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": self.init_noise_std},
         }
-        algorithm = {"class_name": "ftnet.ppo:SyncFreePPO", **dataclasses.asdict(self.ppo)}
+        algorithm = {"class_name": "PPO", **dataclasses.asdict(self.ppo)}
         if self.adaptor is not None:
             a = self.adaptor
             actor.update(class_name="ftnet.models:FTNetActor", latent_dim=a.latent_dim,

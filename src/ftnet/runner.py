@@ -11,7 +11,8 @@ FT-Net's concurrent schedule may end with such an adaptor phase too (``AdaptorCf
 does). Regressed only on rollouts that E_theta drives, E_phi never sees the states its own errors lead to, and
 the deployed policy drifts there (measured on go1_ft at 197 M steps: healthy walking at 0.057 m/s with E_phi
 against 0.315 m/s with E_theta; docs/results/go1_ft.json). A short phase on E_phi-driven rollouts of the
-frozen policy (DAgger-style) closes that gap.
+frozen policy (DAgger-style) closes that gap: 150 iterations x 8192 worlds on that checkpoint (H100) give 0.314
+m/s healthy and lift DynR / FTL from 48 / 45 % to 73 / 72 % (docs/results/table2.md).
 
 Which latent drives the rollouts is ``rollout_latent``: "encoder" (the paper: E_phi is used at deployment),
 "adaptor", or "schedule" (the share of rollout samples driven by E_phi grows linearly from 0 to 1 between the
@@ -29,16 +30,15 @@ from pathlib import Path
 import torch
 import torch.nn.functional as F
 
+from rsl_rl.algorithms import PPO
 from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
 from ftnet.models import DeployPolicy, FTNetActor
-from ftnet.ppo import SyncFreePPO
 
 
-class FTNetPPO(SyncFreePPO):
-    """PPO (rsl-rl's, without host synchronisation: :mod:`ftnet.ppo`) with FT-Net's adaptor update; its actor must
-    be an :class:`FTNetActor`."""
+class FTNetPPO(PPO):
+    """PPO with FT-Net's adaptor update; its actor must be an :class:`FTNetActor`."""
 
     def __init__(
         self,
