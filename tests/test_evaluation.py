@@ -74,3 +74,16 @@ def test_table_command_end_to_end(tmp_path):
     assert "| drparam |" in md and "SsR [%]" in md
     assert set(row["terrains"]["slope"]) == {"DynR", "FTL"} and "slope DynR / FTL [%]" in md
     assert out["variants"]["drparam"]["task"] == "go1_ft_drparam"
+
+
+@pytest.mark.parametrize("yaw, expected", [
+    (0.2, -0.1),          # turned 0.2 rad left: turn right at 0.5 x 0.2
+    (-0.4, 0.2),
+    (3.0, -1.0),          # 0.5 x 3.0 = 1.5, clipped to the trained range
+    (2 * torch.pi + 0.2, -0.1),  # headings wrap
+    (-3.1, 1.0),
+])
+def test_heading_hold_command(yaw, expected):
+    from ftnet.evaluation import heading_command
+
+    assert heading_command(torch.tensor([yaw]), 0.5).item() == pytest.approx(expected, abs=1e-5)

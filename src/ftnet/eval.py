@@ -65,10 +65,13 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--quick", action="store_true", help="tiny protocols, for smoke tests only")
     p.add_argument("--terrains", nargs="*", default=None, metavar="KIND",
                    help="also Fig. 8: DynR / FTL on these terrains (default none; e.g. slope cobble steps)")
+    p.add_argument("--heading_gain", type=float, default=0.0,
+                   help="FD only: hold the heading along world x with this yaw-rate gain (default 0: yaw rate 0, "
+                        "the paper's protocol); a diagnostic")
     args = p.parse_args(argv)
     device = cli.resolve_device(args.device)
     cli.setup_torch(device)
-    cfg = EvalCfg(**QUICK) if args.quick else EvalCfg()
+    cfg = EvalCfg(**QUICK, heading_gain=args.heading_gain) if args.quick else EvalCfg(heading_gain=args.heading_gain)
     variants = [parse_variant(v) for v in args.variant]
     resolved = []
     for name, task_name, run in variants:  # check everything before the long part

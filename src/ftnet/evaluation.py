@@ -8,7 +8,10 @@ paper's experiments break (Figs. 6, 7); trials cycle over the four legs.
 * FD, final deviation [m]: partial failure alpha (0.3 and 0.1) from t = 0, command v_x = ``speed``; when the
   robot has advanced ``distance`` (4 m) along world x (its initial local x axis), FD is its distance from the
   world x axis, |y|. A trial that never gets there is measured at the end of its horizon; a fall ends the trial
-  where it happened (falls are counted). Mean over trials (5 per leg).
+  where it happened (falls are counted). Mean over trials (5 per leg). The yaw-rate command is 0 (the paper's
+  "along its local x-axis"); with ``heading_gain`` > 0 an operator holds the heading along world x instead,
+  omega_z = clip(heading_gain * wrap(0 - yaw), -1, 1) (legged_gym's heading command), a diagnostic that separates
+  a policy that turns under the fault from one that drifts sideways.
 * SsR, stand-still recovery success rate [%]: standing (zero command), complete failure (alpha = 0) at
   ``onset_s``. Success: within ``recovery_s`` of the onset the trunk is upright again (height above the ground
   >= ``min_height`` and tilt <= ``max_tilt``), no fall until the end of the trial, and upright at every step of
@@ -32,6 +35,7 @@ import torch
 
 from ftnet import go1
 from ftnet.faults import NEVER
+from ftnet.math import quat_yaw, wrap_to_pi
 
 CALVES = tuple(go1.JOINT_NAMES.index(f"{leg}_calf") for leg in go1.LEGS)
 
@@ -47,6 +51,9 @@ class EvalCfg:
     fd_alphas: tuple[float, ...] = (0.3, 0.1)
     fd_trials_per_leg: int = 5
     fd_timeout_s: float = 30.0
+    heading_gain: float = 0.0
+    """FD: 0 commands yaw rate 0; > 0 holds the heading along world x (yaw-rate command proportional to the heading
+    error, clipped to the trained range +-1 rad/s)."""
     ssr_trials: int = 64
     """Stand-still trials (16 per leg)."""
     dyn_trials: int = 64
@@ -107,6 +114,11 @@ def start_trials(env, cmd: tuple[float, float, float]) -> None:
     env._compute_observations()
 
 
+def heading_command(yaw: torch.Tensor, gain: float, limit: float = 1.0) -> torch.Tensor:
+    """Yaw-rate command (B,) that turns heading ``yaw`` (B,) back to 0: clip(gain * wrap(-yaw), -limit, limit)."""
+    return torch.clamp(gain * wrap_to_pi(-yaw), -limit, limit)
+
+
 def final_deviation(env, policy, alpha: float, cfg: EvalCfg) -> dict:
     """FD for partial failure ``alpha``: one trial per world (env.num_envs = 4 legs x trials per leg)."""
     _script_calf_faults(env, alpha, 0.0)
@@ -119,6 +131,9 @@ def final_deviation(env, policy, alpha: float, cfg: EvalCfg) -> dict:
     with torch.inference_mode():
         for _ in range(int(cfg.fd_timeout_s / env.dt)):
             y_before = env.base_pos[:, 1].clone()
+            if cfg.heading_gain > 0.0:  # seen by the policy from the next observation on
+                wz = heading_command(quat_yaw(env.base_quat), cfg.heading_gain)
+                env.set_commands(torch.stack([torch.full_like(wz, cfg.speed), torch.zeros_like(wz), wz], dim=-1))
             obs, _, dones, extras = env.step(policy(obs))
             terminated = dones & ~extras["time_outs"]
             arrived = (env.base_pos[:, 0] >= cfg.distance) & ~terminated

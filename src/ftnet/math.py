@@ -30,3 +30,8 @@ def quat_yaw(q: torch.Tensor) -> torch.Tensor:
     """Heading (B,) of quaternions q (B, 4)."""
     w, x, y, z = q.unbind(-1)
     return torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def wrap_to_pi(a: torch.Tensor) -> torch.Tensor:
+    """Angles wrapped into [-pi, pi)."""
+    return torch.remainder(a + torch.pi, 2.0 * torch.pi) - torch.pi
