@@ -87,3 +87,11 @@ def test_heading_hold_command(yaw, expected):
     from ftnet.evaluation import heading_command
 
     assert heading_command(torch.tensor([yaw]), 0.5).item() == pytest.approx(expected, abs=1e-5)
+
+
+def test_success_rates_per_failed_leg():
+    from ftnet.evaluation import per_leg
+
+    # worlds 0..7 broke FR, FL, RR, RL, FR, FL, RR, RL; FR succeeded twice, FL never, RR once, RL twice
+    ok = torch.tensor([1, 0, 1, 1, 1, 0, 0, 1], dtype=torch.bool)
+    assert per_leg(ok) == {"FR": 100.0, "FL": 0.0, "RR": 50.0, "RL": 100.0}

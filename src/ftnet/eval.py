@@ -4,7 +4,8 @@
 
 Each ``--variant NAME=TASK[:RUN]`` is evaluated with the protocols of :mod:`ftnet.evaluation` (RUN: a run name or
 path under ``--logdir``, default the latest run of the task). Writes ``OUT.json``
-(``{"variants": {NAME: {"FD_0.3", "FD_0.1", "SsR", "DynR", "FTL", ...}}, "protocol": {...}}``, rates in percent)
+(``{"variants": {NAME: {"FD_0.3", "FD_0.1", "SsR", "DynR", "FTL", "per_leg", ...}}, "protocol": {...}}``, rates in
+percent; ``per_leg``: SsR, DynR and FTL by the leg whose calf failed)
 and ``OUT.md`` (a Markdown table). ``--quick`` shrinks every protocol (few trials, short horizons) for smoke tests.
 """
 

@@ -198,7 +198,13 @@ def evaluate(task, policy_factory, device: str, cfg: EvalCfg = EvalCfg()) -> dic
     ftl = dyn["recovered"] & (dyn["mean_speed"] >= cfg.speed_share * cfg.speed)
     out["FTL"] = 100.0 * ftl.float().mean().item()
     out["DynR_mean_speed_after"] = dyn["mean_speed"].mean().item()
+    out["per_leg"] = {"SsR": per_leg(ssr["recovered"]), "DynR": per_leg(dyn["recovered"]), "FTL": per_leg(ftl)}
     return out
+
+
+def per_leg(success: torch.Tensor) -> dict[str, float]:
+    """Success rate [%] per failed leg: world k broke the calf of leg k % 4 (go1.LEGS order)."""
+    return {leg: 100.0 * success[k::4].float().mean().item() for k, leg in enumerate(go1.LEGS)}
 
 
 EVAL_TERRAINS = ("slope", "cobble", "steps")
