@@ -95,3 +95,13 @@ def test_success_rates_per_failed_leg():
     # worlds 0..7 broke FR, FL, RR, RL, FR, FL, RR, RL; FR succeeded twice, FL never, RR once, RL twice
     ok = torch.tensor([1, 0, 1, 1, 1, 0, 0, 1], dtype=torch.bool)
     assert per_leg(ok) == {"FR": 100.0, "FL": 0.0, "RR": 50.0, "RL": 100.0}
+
+
+def test_onsets_spread_over_each_legs_trials():
+    from ftnet.evaluation import onset_steps
+
+    # 8 worlds = 2 trials per leg; onsets at 2.0 s and 2.5 s, dt 0.02 s: steps 100 and 125
+    assert onset_steps(8, 2.0, 0.5, 0.02).tolist() == [100] * 4 + [125] * 4
+    # 12 worlds = 3 trials per leg over 0.4 s: 2.0, 2.2, 2.4 s
+    assert onset_steps(12, 2.0, 0.4, 0.02).tolist() == [100] * 4 + [110] * 4 + [120] * 4
+    assert onset_steps(4, 2.0, 0.5, 0.02).tolist() == [100] * 4  # one trial per leg: at onset_s

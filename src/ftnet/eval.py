@@ -69,10 +69,14 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--heading_gain", type=float, default=0.0,
                    help="FD only: hold the heading along world x with this yaw-rate gain (default 0: yaw rate 0, "
                         "the paper's protocol); a diagnostic")
+    p.add_argument("--onset_spread_s", type=float, default=0.0,
+                   help="recovery trials: spread each leg's failure onsets evenly over this many seconds after "
+                        "onset_s, to meet the gait at different phases (default 0: all at onset_s)")
     args = p.parse_args(argv)
     device = cli.resolve_device(args.device)
     cli.setup_torch(device)
-    cfg = EvalCfg(**QUICK, heading_gain=args.heading_gain) if args.quick else EvalCfg(heading_gain=args.heading_gain)
+    options = dict(heading_gain=args.heading_gain, onset_spread_s=args.onset_spread_s)
+    cfg = EvalCfg(**QUICK, **options) if args.quick else EvalCfg(**options)
     variants = [parse_variant(v) for v in args.variant]
     resolved = []
     for name, task_name, run in variants:  # check everything before the long part

@@ -59,6 +59,9 @@ class EvalCfg:
     dyn_trials: int = 64
     onset_s: float = 2.0
     """Failure onset in the recovery trials (s)."""
+    onset_spread_s: float = 0.0
+    """Recovery trials: the onsets of a leg's trials spread evenly over [onset_s, onset_s + onset_spread_s], so
+    they meet the gait at different phases (0: every trial at onset_s; ~0.5 s covers a gait cycle)."""
     recovery_s: float = 3.0
     """Time allowed to be upright again after the onset (s)."""
     hold_s: float = 3.0
@@ -94,16 +97,27 @@ def make_eval_env(task, num_envs: int, device: str, cfg: EvalCfg, terrain=None):
     return Go1Env(env_cfg, device)
 
 
-def _script_calf_faults(env, alpha: float, onset_s: float) -> torch.Tensor:
-    """World k gets alpha on the calf of leg k % 4 from onset_s on; returns the failed joint per world."""
+def onset_steps(num_envs: int, onset_s: float, spread_s: float, dt: float) -> torch.Tensor:
+    """Onset step per world: trial j of each leg (worlds 4j .. 4j + 3) at onset_s + spread_s * j / (m - 1), m the
+    trials per leg."""
+    m = (num_envs + 3) // 4
+    j = torch.arange(num_envs) // 4
+    t = onset_s + spread_s * j.double() / max(1, m - 1)
+    return torch.round(t / dt).long()
+
+
+def _script_calf_faults(env, alpha: float, onset_s: float, spread_s: float = 0.0) -> torch.Tensor:
+    """World k gets alpha on the calf of leg k % 4 from its onset on (:func:`onset_steps`); returns the onset step
+    per world."""
     n = env.num_envs
     joints = torch.tensor([CALVES[k % 4] for k in range(n)], device=env.device)
     a = torch.ones(n, 12, device=env.device)
     onset = torch.full((n, 12), NEVER, dtype=torch.long, device=env.device)
+    steps = onset_steps(n, onset_s, spread_s, env.dt).to(env.device)
     a[torch.arange(n), joints] = alpha
-    onset[torch.arange(n), joints] = int(round(onset_s / env.dt))
+    onset[torch.arange(n), joints] = steps
     env.faults.set_scripted_per_world(a, onset)
-    return joints
+    return steps
 
 
 def start_trials(env, cmd: tuple[float, float, float]) -> None:
@@ -152,11 +166,12 @@ def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, 
     """Complete failure (alpha = 0) at ``onset_s``; per world: recovered (upright within ``recovery_s``, never
     fell, and upright at every step after the recovery window) and, over the ``walk_s`` after the recovery
     window, the mean forward speed."""
-    _script_calf_faults(env, 0.0, cfg.onset_s)
+    onset = _script_calf_faults(env, 0.0, cfg.onset_s, cfg.onset_spread_s)
     start_trials(env, cmd)
     n, dt = env.num_envs, env.dt
-    onset, window_end = int(cfg.onset_s / dt), int((cfg.onset_s + cfg.recovery_s) / dt)
-    total = window_end + int(walk_s / dt)
+    window_end = onset + int(cfg.recovery_s / dt)
+    walk_end = window_end + int(walk_s / dt)
+    total = int(walk_end.max())
     got_up = torch.zeros(n, dtype=torch.bool, device=env.device)
     fell = torch.zeros_like(got_up)
     stayed_up = torch.ones_like(got_up)
@@ -166,13 +181,13 @@ def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, 
     with torch.inference_mode():
         for k in range(1, total + 1):
             obs, _, dones, extras = env.step(policy(obs))
-            fell |= dones & ~extras["time_outs"]
+            fell |= dones & ~extras["time_outs"] & (k <= walk_end)  # a world's trial ends at its walk_end
             upright = (env.base_height >= cfg.min_height) & (-env.projected_gravity[:, 2] >= cos_tilt)
-            if onset <= k <= window_end:
-                got_up |= upright & ~fell
-            if k > window_end:
-                dist += env.base_lin_vel[:, 0] * dt
-                stayed_up &= upright
+            in_window = (onset <= k) & (k <= window_end)
+            got_up |= in_window & upright & ~fell
+            after = (k > window_end) & (k <= walk_end)
+            dist += torch.where(after, env.base_lin_vel[:, 0] * dt, 0.0)
+            stayed_up &= upright | ~after
     recovered = got_up & ~fell & stayed_up
     speed = dist / max(walk_s, dt)
     return {"recovered": recovered, "mean_speed": speed, "fell": fell}
