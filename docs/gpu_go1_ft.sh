@@ -8,6 +8,8 @@
 # Jobs:
 #   bench        python -m ftnet.bench: physics ceiling, env.step, training iteration, PPO alone (BENCH_ENVS)
 #   train:TASK   NUM_ENVS worlds (default 8192), seed 1, towards ITERS iterations (default 1000), TRAIN_S seconds
+#                (FT-Net tasks end with their adaptor phase, AdaptorCfg.after_iterations; a chunk cut short inside
+#                that phase counts as done here: finish it with adapt:TASK, FROM= that run's directory)
 #   adapt:TASK   the adaptor phase alone (ADAPT_ITERS, default 150) on the checkpoint run FROM (a directory), e.g.
 #                FROM=docs/results/go1_ft_h100_197M: what a full training's last 150 iterations do
 #   play:TASK    20 s at 0.35 m/s with FR_calf alpha = 0 at 10 s; TASK.json (summary, play, learning curve of all
