@@ -10,6 +10,9 @@
 #   train:TASK   NUM_ENVS worlds (default 8192), seed 1, towards ITERS iterations (default 1000), TRAIN_S seconds
 #                (FT-Net tasks end with their adaptor phase, AdaptorCfg.after_iterations; a chunk cut short inside
 #                that phase counts as done here: finish it with adapt:TASK, FROM= that run's directory)
+#   trainpar:A,B,..  train:A, train:B, ... at the same time on the one GPU (each run is bound by the host launching
+#                kernels, so several share a card well); packs each task's latest run (last checkpoint, logs) into
+#                $OUT/run_TASK.tar.gz so a lost machine loses nothing
 #   adapt:TASK   the adaptor phase alone (ADAPT_ITERS, default 150) on the checkpoint run FROM (a directory), e.g.
 #                FROM=docs/results/go1_ft_h100_197M: what a full training's last 150 iterations do
 #   play:TASK    20 s at 0.35 m/s with FR_calf alpha = 0 at 10 s; TASK.json (summary, play, learning curve of all
@@ -55,6 +58,23 @@ for job in "$@"; do
     grep -E "^\[ftnet\]" "$OUT/train_$task.log" | tail -4
     grep -E "Mean reward|Loss/adaptor|Iteration time" "$OUT/train_$task.log" | tail -3 || true
     ;;
+  trainpar:*)
+    IFS=, read -r -a tasks <<< "${job#trainpar:}"
+    pids=()
+    for t in "${tasks[@]}"; do
+      OMP_NUM_THREADS=2 bash "$0" "train:$t" > "$OUT/trainpar_$t.txt" 2>&1 & pids+=($!)
+    done
+    fail=0
+    for i in "${!tasks[@]}"; do
+      wait "${pids[$i]}" || fail=1
+      t=${tasks[$i]}; sed "s/^/[$t] /" "$OUT/trainpar_$t.txt"; rm -f "$OUT/trainpar_$t.txt"
+      run=$({ ls -td "$RUNS/$t"/*_gpu 2>/dev/null || true; } | head -1)
+      ckpt=$(last_checkpoint "$t")
+      [ -n "$run" ] && (cd "$RUNS" && tar -czf "$OUT/run_$t.tar.gz" $(find "${run#$RUNS/}" -type f ! -name 'model_*.pt') \
+        ${ckpt:+"${ckpt#$RUNS/}"}) || true
+    done
+    [ "$fail" -eq 0 ] || exit 1
+    ;;
   adapt:*)
     task=${job#adapt:}
     python3 train.py --task "$task" --num_envs "$NUM_ENVS" --seed 1 --logdir "$RUNS" --resume --load_run "$FROM" \
@@ -81,10 +101,10 @@ PY
     cp "$ckpt" "$OUT/${task}_model.pt"
     ;;
   eval)
-    variants=""
-    for nt in ftnet=go1_ft noheur=go1_ft_noheur gcpo=go1_ft_gcpo acdr=go1_ft_acdr drparam=go1_ft_drparam \
+    variants=${FTNET_RUN:+--variant ftnet=go1_ft:$FTNET_RUN}
+    for nt in ${FTNET_RUN:+-}ftnet=go1_ft noheur=go1_ft_noheur gcpo=go1_ft_gcpo acdr=go1_ft_acdr drparam=go1_ft_drparam \
               netparam=go1_ft_netparam encnetparam=go1_ft_encnetparam; do
-      [ -n "$(last_checkpoint "${nt#*=}")" ] && variants="$variants --variant $nt"
+      [ "${nt#-}" = "$nt" ] && [ -n "$(last_checkpoint "${nt#*=}")" ] && variants="$variants --variant $nt"
     done
     python3 -m ftnet.eval $variants --logdir "$RUNS" --out "$OUT/table2" --terrains ${EVAL_TERRAINS-slope cobble steps} \
       > "$OUT/eval.log" 2>&1 || { tail -40 "$OUT/eval.log"; exit 1; }
