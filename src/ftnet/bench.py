@@ -12,6 +12,9 @@ Per task and world count it measures, on one device, in env steps per second at 
   ``train_update_s_per_iter`` (PPO) and ``train_adaptor_s_per_iter`` (E_phi's regression);
 * ``ppo_only_ms_per_iter`` (with ``--ppo_only_iterations``): rsl-rl's loop with a trivial env (no physics);
 
+with ``--cuda_graph_ppo`` the training rows and the PPO loop use :class:`ftnet.ppo.GraphPPO` (the mini-batch step
+as a CUDA graph), and ``ppo_only_stock_ms_per_iter`` times rsl-rl's own update in the same process;
+
 plus the GPU memory in use and the first-step compile time. Nothing here is asserted: it prints and writes JSON.
 """
 
@@ -75,14 +78,14 @@ class TrivialEnv:
         return self.get_observations(), torch.randn(self.num_envs, device=self.device), dones, extras
 
 
-def bench_ppo_only(num_envs: int, device: str, iterations: int) -> float:
+def bench_ppo_only(num_envs: int, device: str, iterations: int, cuda_graph_ppo: bool = False) -> float:
     """ms per rsl-rl iteration (24 steps of act/store, 5 epochs x 4 mini-batches) with the trivial env."""
     from rsl_rl.runners import OnPolicyRunner
 
     from ftnet.registry import load_task
 
-    runner = OnPolicyRunner(TrivialEnv(num_envs, device), load_task("go1_flat").train.to_rsl_rl(), log_dir=None,
-                            device=device)
+    train = dataclasses.replace(load_task("go1_flat").train, cuda_graph_ppo=cuda_graph_ppo)
+    runner = OnPolicyRunner(TrivialEnv(num_envs, device), train.to_rsl_rl(), log_dir=None, device=device)
     runner.learn(2)
     _sync(device)
     t0 = time.perf_counter()
@@ -103,7 +106,8 @@ def _timed(fn, spent: dict, key: str, device: str):
     return timed
 
 
-def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_iterations: int) -> dict:
+def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_iterations: int,
+               cuda_graph_ppo: bool = False) -> dict:
     from ftnet.env import Go1Env
     from ftnet.registry import load_task
 
@@ -139,7 +143,8 @@ def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_ite
     if train_iterations > 0:
         from ftnet.runner import FTNetRunner
 
-        runner = FTNetRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device, task_name=task_name)
+        train = dataclasses.replace(task.train, cuda_graph_ppo=cuda_graph_ppo)
+        runner = FTNetRunner(env, train.to_rsl_rl(), log_dir=None, device=device, task_name=task_name)
         runner.learn(1)  # warm-up
         spent = {"update": 0.0, "adaptor": 0.0}
         for name, key in (("update", "update"), ("update_adaptor", "adaptor")):
@@ -173,6 +178,9 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--train_iterations", type=int, default=0, help="timed rsl-rl iterations (0: skip)")
     p.add_argument("--ppo_only_iterations", type=int, default=0,
                    help="also time the PPO loop alone with a trivial env, per world count (0: skip)")
+    p.add_argument("--cuda_graph_ppo", action="store_true",
+                   help="PPO's mini-batch step as a CUDA graph (ftnet.ppo.GraphPPO) in the training rows and the PPO "
+                        "loop; rsl-rl's own update is timed beside it in the PPO loop")
     p.add_argument("--device", default=None)
     p.add_argument("--json", default=None, help="write the results here")
     args = p.parse_args(argv)
@@ -183,16 +191,19 @@ def main(argv: list[str] | None = None) -> dict:
     ppo = {}  # the PPO loop alone first: the cheapest figures, kept if the run is cut short
     if args.ppo_only_iterations > 0:
         for n in args.num_envs:
-            ppo[n] = bench_ppo_only(n, device, args.ppo_only_iterations)
-            print(f"PPO loop alone, trivial env, {n} worlds: {ppo[n]:.1f} ms per iteration", flush=True)
+            ppo[n] = {"ppo_only_ms_per_iter": bench_ppo_only(n, device, args.ppo_only_iterations, args.cuda_graph_ppo)}
+            line = f"PPO loop alone, trivial env, {n} worlds: {ppo[n]['ppo_only_ms_per_iter']:.1f} ms per iteration"
+            if args.cuda_graph_ppo:
+                ppo[n]["ppo_only_stock_ms_per_iter"] = bench_ppo_only(n, device, args.ppo_only_iterations)
+                line += f" (CUDA graph; rsl-rl's own update: {ppo[n]['ppo_only_stock_ms_per_iter']:.1f})"
+            print(line, flush=True)
     rows = []
     print(f"{'task':<16}{'envs':>7}{'physics/s':>13}{'env/s':>13}{'env/phys':>10}{'train/s':>13}{'mem GB':>8}"
           f"{'compile s':>11}")
     for task in args.tasks:
         for n in args.num_envs:
-            r = bench_task(task, n, device, args.steps, args.train_iterations)
-            if n in ppo:
-                r["ppo_only_ms_per_iter"] = ppo[n]
+            r = bench_task(task, n, device, args.steps, args.train_iterations, args.cuda_graph_ppo)
+            r.update(ppo.get(n, {}), cuda_graph_ppo=args.cuda_graph_ppo)
             rows.append(r)
             train = f"{r['train_steps_per_s']:>13.0f}" if "train_steps_per_s" in r else f"{'-':>13}"
             mem = f"{r['gpu_mem_gb']:>8.1f}" if r["gpu_mem_gb"] is not None else f"{'-':>8}"

@@ -277,6 +277,9 @@ class TrainCfg:
     """rsl-rl's NaN check of every env output, a host synchronisation per observation group and step. Off: the
     env itself resets a world whose state goes non-finite and counts it (``Sim/nonfinite_resets``)."""
     ppo: PPOCfg = field(default_factory=PPOCfg)
+    cuda_graph_ppo: bool = False
+    """PPO's mini-batch step recorded once as a CUDA graph and replayed (:class:`ftnet.ppo.GraphPPO`: rsl-rl's
+    losses and adaptive learning rate, one launch per mini-batch); off: rsl-rl's own ``PPO.update``."""
 
     def to_rsl_rl(self) -> dict[str, Any]:
         """The dict that rsl_rl's OnPolicyRunner takes."""
@@ -288,6 +291,8 @@ class TrainCfg:
             "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": self.init_noise_std},
         }
         algorithm = {"class_name": "PPO", **dataclasses.asdict(self.ppo)}
+        if self.cuda_graph_ppo:
+            algorithm.update(class_name="ftnet.ppo:GraphPPO", cuda_graph=True)
         if self.adaptor is not None:
             a = self.adaptor
             actor.update(class_name="ftnet.models:FTNetActor", latent_dim=a.latent_dim,

@@ -1,7 +1,7 @@
 """FT-Net training (Fig. 2): PPO on pi and E_theta, and the adaptor E_phi regressed concurrently.
 
-:class:`FTNetPPO` (an rsl-rl ``PPO``): each iteration, PPO updates pi and E_theta with e = E_theta(mu) (Sec. III-A);
-then, on the rollout just collected, E_phi regresses the detached e_theta from the observation history with an MSE
+:class:`FTNetPPO` (an rsl-rl ``PPO``, through :class:`ftnet.ppo.GraphPPO`): each iteration, PPO updates pi and
+E_theta with e = E_theta(mu) (Sec. III-A); then, on the rollout just collected, E_phi regresses the detached e_theta from the observation history with an MSE
 loss and its own Adam optimiser (Sec. III-C: "optimizing the policy and the online adaptor concurrently").
 ``adaptor_schedule="after"`` gives instead the two-phase RMA pipeline of [17], [18] (EncNetParam): no adaptor
 updates during PPO, then ``adaptor_iterations`` of adaptor-only regression on rollouts of the frozen policy
@@ -30,15 +30,16 @@ from pathlib import Path
 import torch
 import torch.nn.functional as F
 
-from rsl_rl.algorithms import PPO
 from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
 from ftnet.models import DeployPolicy, FTNetActor
+from ftnet.ppo import GraphPPO
 
 
-class FTNetPPO(PPO):
-    """PPO with FT-Net's adaptor update; its actor must be an :class:`FTNetActor`."""
+class FTNetPPO(GraphPPO):
+    """PPO with FT-Net's adaptor update; its actor must be an :class:`FTNetActor`. The PPO update is rsl-rl's, or
+    with ``cuda_graph`` (``TrainCfg.cuda_graph_ppo``) the same step replayed as a CUDA graph."""
 
     def __init__(
         self,

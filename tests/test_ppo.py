@@ -1,0 +1,79 @@
+"""GraphPPO's own step: the same PPO as rsl-rl's on a fixed rollout, and the adaptive learning-rate rule by hand.
+
+On the CPU the step runs eagerly; on CUDA the same step is what the graph records (``ftnet.ppo``)."""
+
+import pytest
+import torch
+
+from rsl_rl.algorithms import PPO
+
+from ftnet.bench import TrivialEnv
+from ftnet.ppo import GraphPPO
+from ftnet.registry import load_task
+
+
+def _algorithm(cuda_graph: bool, desired_kl: float):
+    cfg = load_task("go1_flat").train.to_rsl_rl()
+    cfg["algorithm"].update(desired_kl=desired_kl)
+    if cuda_graph:
+        cfg["algorithm"].update(class_name="ftnet.ppo:GraphPPO", cuda_graph=True)
+    cfg["num_steps_per_env"] = 8
+    cfg["multi_gpu"] = None
+    torch.manual_seed(0)
+    env = TrivialEnv(32, "cpu")
+    alg = PPO.construct_algorithm(env.get_observations(), env, cfg, "cpu")
+    torch.manual_seed(1)  # the same rollout for both algorithms
+    obs = env.get_observations()
+    with torch.inference_mode():
+        for _ in range(8):
+            actions = alg.act(obs)
+            obs, rewards, dones, extras = env.step(actions)
+            alg.process_env_step(obs, rewards, dones, extras)
+        alg.compute_returns(obs)
+    return alg
+
+
+@pytest.mark.parametrize("desired_kl", [0.01, 1e-6])  # 1e-6: the rate falls at every mini-batch
+def test_same_losses_parameters_and_learning_rate_as_rsl_rl(desired_kl):
+    stock = _algorithm(False, desired_kl)
+    ours = _algorithm(True, desired_kl)
+    assert type(stock) is PPO and isinstance(ours, GraphPPO) and ours.own_step and not ours.use_cuda_graph
+    for _ in range(2):  # two updates: the second reuses the bound storage views with a new rollout's advantages
+        torch.manual_seed(2)  # the same mini-batch permutation
+        a = stock.update()
+        torch.manual_seed(2)
+        b = ours.update()
+        for k in ("value", "surrogate", "entropy"):
+            assert b[k] == pytest.approx(a[k], rel=1e-5, abs=1e-7), k
+        assert float(ours.learning_rate) == pytest.approx(stock.learning_rate, rel=1e-6)
+        stock.storage.advantages = stock.storage.advantages * 0.5  # what compute_returns does: a new tensor
+        ours.storage.advantages = ours.storage.advantages * 0.5
+    if desired_kl == 1e-6:  # 2 x 20 mini-batches, each dividing the rate by 1.5, floored at 1e-5
+        assert stock.learning_rate == pytest.approx(max(1e-3 / 1.5 ** 40, 1e-5))
+    for p, q in zip(stock.actor.parameters(), ours.actor.parameters()):
+        assert torch.allclose(p, q, rtol=1e-5, atol=1e-6)
+    for p, q in zip(stock.critic.parameters(), ours.critic.parameters()):
+        assert torch.allclose(p, q, rtol=1e-5, atol=1e-6)
+    assert ours.optimizer.param_groups[0]["lr"] is ours._lr  # Adam reads the device tensor in place
+
+
+@pytest.mark.parametrize("lr, kl, expected", [
+    (1e-3, 0.05, 1e-3 / 1.5),   # KL > 2 x 0.01: down by 1.5
+    (1e-3, 0.001, 1.5e-3),      # 0 < KL < 0.01 / 2: up by 1.5
+    (1e-3, 0.01, 1e-3),         # in the band: unchanged
+    (1e-3, 0.0, 1e-3),          # KL = 0 (no change of the policy): unchanged
+    (1.2e-5, 1.0, 1e-5),        # floor 1e-5
+    (8e-3, 0.0001, 1e-2),       # ceiling 1e-2
+])
+def test_adaptive_learning_rate_rule(lr, kl, expected):
+    alg = _algorithm(True, 0.01)
+    alg.learning_rate = lr
+    alg._adapt_learning_rate(torch.tensor(kl))
+    assert float(alg.learning_rate) == pytest.approx(expected, rel=1e-6)
+
+
+def test_off_is_rsl_rl_unchanged():
+    alg = _algorithm(False, 0.01)
+    assert type(alg) is PPO
+    ft = load_task("go1_ft").train.to_rsl_rl()["algorithm"]
+    assert "cuda_graph" not in ft  # the committed tasks train with rsl-rl's update
