@@ -173,6 +173,10 @@ def main(argv: list[str] | None = None) -> dict:
             ok, speed = trial_outcome(rec, cfg, cfg.walk_s)
             ftl.append(ok and speed >= cfg.speed_share * cfg.speed)
         out.update(SsR=100.0 * sum(ssr) / len(ssr), FTL=100.0 * sum(ftl) / len(ftl), trials=args.trials)
+        legs = [go1.LEGS[i % 4] for i in range(args.trials)]  # trial i breaks the calf of leg i % 4
+        out["per_leg"] = {leg: {"SsR": 100.0 * sum(s for s, g in zip(ssr, legs) if g == leg) / legs.count(leg),
+                                "FTL": 100.0 * sum(f for f, g in zip(ftl, legs) if g == leg) / legs.count(leg)}
+                          for leg in dict.fromkeys(legs)}
     else:
         rec = runner.run(args.seconds, cmd, faults)
         out.update(records=rec, fell=any(r["fell"] for r in rec),
