@@ -37,6 +37,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--adaptor_only", type=int, default=None, metavar="N",
                    help="FT-Net tasks, with --resume: no PPO; N iterations of the adaptor phase on the loaded policy "
                         "(rollouts driven by E_phi, E_phi regressed on E_theta's latent)")
+    p.add_argument("--cuda_graph_ppo", action="store_true",
+                   help="PPO's mini-batch step as one CUDA graph (TrainCfg.cuda_graph_ppo, ftnet.ppo.GraphPPO)")
     p.add_argument("--adaptor_iterations", type=int, default=None, metavar="N",
                    help="FT-Net tasks: iterations of the adaptor phase after PPO (default: the task's "
                         "AdaptorCfg.after_iterations; 0: none)")
@@ -86,6 +88,8 @@ def main(argv: list[str] | None = None) -> Path:
         train_cfg = dataclasses.replace(train_cfg, max_iterations=args.max_iterations)
     if args.save_interval is not None:
         train_cfg = dataclasses.replace(train_cfg, save_interval=args.save_interval)
+    if args.cuda_graph_ppo:
+        train_cfg = dataclasses.replace(train_cfg, cuda_graph_ppo=True)
     if args.adaptor_iterations is not None and train_cfg.adaptor is not None:
         train_cfg = dataclasses.replace(train_cfg, adaptor=dataclasses.replace(
             train_cfg.adaptor, after_iterations=args.adaptor_iterations))

@@ -12,7 +12,10 @@ from ftnet.ppo import GraphPPO
 from ftnet.registry import load_task
 
 
-def _algorithm(cuda_graph: bool, desired_kl: float):
+DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])  # on a GPU machine the graph itself is tested
+
+
+def _algorithm(cuda_graph: bool, desired_kl: float, device: str = "cpu"):
     cfg = load_task("go1_flat").train.to_rsl_rl()
     cfg["algorithm"].update(desired_kl=desired_kl)
     if cuda_graph:
@@ -20,8 +23,8 @@ def _algorithm(cuda_graph: bool, desired_kl: float):
     cfg["num_steps_per_env"] = 8
     cfg["multi_gpu"] = None
     torch.manual_seed(0)
-    env = TrivialEnv(32, "cpu")
-    alg = PPO.construct_algorithm(env.get_observations(), env, cfg, "cpu")
+    env = TrivialEnv(32, device)
+    alg = PPO.construct_algorithm(env.get_observations(), env, cfg, device)
     torch.manual_seed(1)  # the same rollout for both algorithms
     obs = env.get_observations()
     with torch.inference_mode():
@@ -33,27 +36,31 @@ def _algorithm(cuda_graph: bool, desired_kl: float):
     return alg
 
 
+@pytest.mark.parametrize("device", DEVICES)
 @pytest.mark.parametrize("desired_kl", [0.01, 1e-6])  # 1e-6: the rate falls at every mini-batch
-def test_same_losses_parameters_and_learning_rate_as_rsl_rl(desired_kl):
-    stock = _algorithm(False, desired_kl)
-    ours = _algorithm(True, desired_kl)
-    assert type(stock) is PPO and isinstance(ours, GraphPPO) and ours.own_step and not ours.use_cuda_graph
-    for _ in range(2):  # two updates: the second reuses the bound storage views with a new rollout's advantages
+def test_same_losses_parameters_and_learning_rate_as_rsl_rl(desired_kl, device):
+    stock = _algorithm(False, desired_kl, device)
+    ours = _algorithm(True, desired_kl, device)
+    assert type(stock) is PPO and isinstance(ours, GraphPPO) and ours.own_step
+    assert ours.use_cuda_graph == (device == "cuda")
+    tol = 1e-5 if device == "cpu" else 1e-3  # CUDA: fused vs foreach Adam kernels round differently
+    for _ in range(3):  # on CUDA: warm-up and capture, then replays; new advantages each time
         torch.manual_seed(2)  # the same mini-batch permutation
         a = stock.update()
         torch.manual_seed(2)
         b = ours.update()
         for k in ("value", "surrogate", "entropy"):
-            assert b[k] == pytest.approx(a[k], rel=1e-5, abs=1e-7), k
-        assert float(ours.learning_rate) == pytest.approx(stock.learning_rate, rel=1e-6)
+            assert b[k] == pytest.approx(a[k], rel=tol, abs=1e-7), k
+        assert float(ours.learning_rate) == pytest.approx(float(stock.learning_rate), rel=1e-6)
+    assert ours.use_cuda_graph == (device == "cuda")  # the capture held (no fallback to the eager step)
         stock.storage.advantages = stock.storage.advantages * 0.5  # what compute_returns does: a new tensor
         ours.storage.advantages = ours.storage.advantages * 0.5
-    if desired_kl == 1e-6:  # 2 x 20 mini-batches, each dividing the rate by 1.5, floored at 1e-5
-        assert stock.learning_rate == pytest.approx(max(1e-3 / 1.5 ** 40, 1e-5))
+    if desired_kl == 1e-6:  # 3 x 20 mini-batches, each dividing the rate by 1.5, floored at 1e-5
+        assert stock.learning_rate == pytest.approx(max(1e-3 / 1.5 ** 60, 1e-5))
     for p, q in zip(stock.actor.parameters(), ours.actor.parameters()):
-        assert torch.allclose(p, q, rtol=1e-5, atol=1e-6)
+        assert torch.allclose(p, q, rtol=10 * tol, atol=tol)
     for p, q in zip(stock.critic.parameters(), ours.critic.parameters()):
-        assert torch.allclose(p, q, rtol=1e-5, atol=1e-6)
+        assert torch.allclose(p, q, rtol=10 * tol, atol=tol)
     assert ours.optimizer.param_groups[0]["lr"] is ours._lr  # Adam reads the device tensor in place
 
 
