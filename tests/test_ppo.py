@@ -52,9 +52,9 @@ def test_same_losses_parameters_and_learning_rate_as_rsl_rl(desired_kl, device):
         for k in ("value", "surrogate", "entropy"):
             assert b[k] == pytest.approx(a[k], rel=tol, abs=1e-7), k
         assert float(ours.learning_rate) == pytest.approx(float(stock.learning_rate), rel=1e-6)
-    assert ours.use_cuda_graph == (device == "cuda")  # the capture held (no fallback to the eager step)
         stock.storage.advantages = stock.storage.advantages * 0.5  # what compute_returns does: a new tensor
         ours.storage.advantages = ours.storage.advantages * 0.5
+    assert ours.use_cuda_graph == (device == "cuda")  # the capture held (no fallback to the eager step)
     if desired_kl == 1e-6:  # 3 x 20 mini-batches, each dividing the rate by 1.5, floored at 1e-5
         assert stock.learning_rate == pytest.approx(max(1e-3 / 1.5 ** 60, 1e-5))
     for p, q in zip(stock.actor.parameters(), ours.actor.parameters()):
