@@ -94,6 +94,41 @@ def bench_ppo_only(num_envs: int, device: str, iterations: int, cuda_graph_ppo: 
     return 1000.0 * (time.perf_counter() - t0) / iterations
 
 
+def compare_graph_ppo(device: str, updates: int = 3, num_envs: int = 4096) -> dict:
+    """GraphPPO against rsl-rl's PPO on the same rollout of the trivial env, ``updates`` updates with the same
+    permutations: the largest relative difference of the losses and the largest parameter difference (a check that
+    the recorded graph computes what rsl-rl computes; asserted on the CPU in tests/test_ppo.py)."""
+    from rsl_rl.algorithms import PPO
+
+    from ftnet.registry import load_task
+
+    algs = []
+    for graph in (False, True):
+        cfg = dataclasses.replace(load_task("go1_flat").train, cuda_graph_ppo=graph).to_rsl_rl()
+        cfg["multi_gpu"] = None
+        torch.manual_seed(0)
+        env = TrivialEnv(num_envs, device)
+        alg = PPO.construct_algorithm(env.get_observations(), env, cfg, device)
+        torch.manual_seed(1)
+        obs = env.get_observations()
+        with torch.inference_mode():
+            for _ in range(cfg["num_steps_per_env"]):
+                obs, rewards, dones, extras = env.step(alg.act(obs))
+                alg.process_env_step(obs, rewards, dones, extras)
+            alg.compute_returns(obs)
+        algs.append(alg)
+    rel = 0.0
+    for _ in range(updates):
+        losses = []
+        for alg in algs:
+            torch.manual_seed(2)
+            losses.append(alg.update())
+        rel = max(rel, *(abs(losses[1][k] - losses[0][k]) / max(abs(losses[0][k]), 1e-8) for k in losses[0]))
+    params = [torch.cat([p.detach().flatten() for p in (*a.actor.parameters(), *a.critic.parameters())]) for a in algs]
+    return {"max_rel_loss_diff": rel, "max_param_diff": float((params[1] - params[0]).abs().max()),
+            "captured": bool(algs[1].use_cuda_graph and algs[1]._graph is not None)}
+
+
 def _timed(fn, spent: dict, key: str, device: str):
     def timed(*args, **kwargs):
         _sync(device)
@@ -189,6 +224,11 @@ def main(argv: list[str] | None = None) -> dict:
         torch.set_num_threads(1)
     card = torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu"
     ppo = {}  # the PPO loop alone first: the cheapest figures, kept if the run is cut short
+    check = None
+    if args.cuda_graph_ppo:
+        check = compare_graph_ppo(device)
+        print(f"GraphPPO vs rsl-rl's PPO, 3 updates on one rollout: {json.dumps(check)}", flush=True)
+        _write(args, card, [], check)
     if args.ppo_only_iterations > 0:
         for n in args.num_envs:
             ppo[n] = {"ppo_only_ms_per_iter": bench_ppo_only(n, device, args.ppo_only_iterations, args.cuda_graph_ppo)}
@@ -213,13 +253,15 @@ def main(argv: list[str] | None = None) -> dict:
                 print(f"  per iteration: collect {r['train_collect_s_per_iter']:.3f} s, PPO update "
                       f"{r['train_update_s_per_iter']:.3f} s, adaptor {r['train_adaptor_s_per_iter']:.3f} s",
                       flush=True)
-            _write(args, card, rows)
-    return _write(args, card, rows)
+            _write(args, card, rows, check)
+    return _write(args, card, rows, check)
 
 
-def _write(args, card: str, rows: list[dict]) -> dict:
+def _write(args, card: str, rows: list[dict], check: dict | None = None) -> dict:
     """The JSON so far (written after every row: a run cut short keeps what it measured)."""
     out = {"card": card, "date": date.today().isoformat(), "steps": args.steps, "rows": rows}
+    if check is not None:
+        out["graph_ppo_vs_rsl_rl"] = check
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=1)
