@@ -207,7 +207,7 @@ def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_ite
 
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--tasks", nargs="+", default=["go1_flat", "go1_ft"])
+    p.add_argument("--tasks", nargs="*", default=["go1_flat", "go1_ft"], help="tasks to time (none: only the PPO loop)")
     p.add_argument("--num_envs", nargs="+", type=int, default=[1024, 4096, 8192])
     p.add_argument("--steps", type=int, default=200, help="timed policy steps per measurement")
     p.add_argument("--train_iterations", type=int, default=0, help="timed rsl-rl iterations (0: skip)")
