@@ -254,6 +254,9 @@ def main(argv: list[str] | None = None) -> dict:
                       f"{r['train_update_s_per_iter']:.3f} s, adaptor {r['train_adaptor_s_per_iter']:.3f} s",
                       flush=True)
             _write(args, card, rows, check)
+    if not args.tasks:  # the PPO loop alone: one row per world count
+        rows = [{"task": None, "num_envs": n, "device": device, **r, "cuda_graph_ppo": args.cuda_graph_ppo}
+                for n, r in ppo.items()]
     return _write(args, card, rows, check)
 
 
