@@ -277,6 +277,9 @@ class TrainCfg:
     """rsl-rl's NaN check of every env output, a host synchronisation per observation group and step. Off: the
     env itself resets a world whose state goes non-finite and counts it (``Sim/nonfinite_resets``)."""
     ppo: PPOCfg = field(default_factory=PPOCfg)
+    symmetry: bool = False
+    """Left-right mirror data augmentation (:mod:`ftnet.symmetry`, rsl-rl's ``Symmetry``): every PPO mini-batch is
+    doubled by its mirror image (FR <-> FL, RR <-> RL). Not in the paper; off for its tasks."""
     cuda_graph_ppo: bool = False
     """PPO's mini-batch step recorded once as a CUDA graph and replayed (:class:`ftnet.ppo.GraphPPO`: rsl-rl's
     losses and adaptive learning rate, one launch per mini-batch); off: rsl-rl's own ``PPO.update``."""
@@ -293,6 +296,9 @@ class TrainCfg:
         algorithm = {"class_name": "PPO", **dataclasses.asdict(self.ppo)}
         if self.cuda_graph_ppo:
             algorithm.update(class_name="ftnet.ppo:GraphPPO", cuda_graph=True)
+        if self.symmetry:
+            algorithm["symmetry_cfg"] = {"use_data_augmentation": True, "use_mirror_loss": False,
+                                         "mirror_loss_coeff": 0.0, "data_augmentation_func": "ftnet.symmetry:augment"}
         if self.adaptor is not None:
             a = self.adaptor
             actor.update(class_name="ftnet.models:FTNetActor", latent_dim=a.latent_dim,
