@@ -84,3 +84,25 @@ def test_off_is_rsl_rl_unchanged():
     assert type(alg) is PPO
     ft = load_task("go1_ft").train.to_rsl_rl()["algorithm"]
     assert "cuda_graph" not in ft  # the committed tasks train with rsl-rl's update
+
+
+def test_go1_ft_training_with_graph_ppo_matches_rsl_rl(tmp_path):
+    """One go1_ft iteration through train.py (FTNetPPO: PPO with E_theta, then the adaptor regression), same seed,
+    with and without --cuda_graph_ppo (eager on the CPU): the same parameters come out. Measured: they agree to
+    1e-7, except single adaptor weights whose near-zero gradients Adam scales up (8e-6); one wrong mini-batch
+    step would move weights by the order of the learning rate, 1e-3."""
+    import train
+
+    runs = []
+    for flag in ([], ["--cuda_graph_ppo"]):
+        d = train.main(["--task", "go1_ft", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu",
+                        "--adaptor_iterations", "0", "--seed", "3", "--logdir", str(tmp_path),
+                        "--run_name", "graph" if flag else "stock", *flag])
+        runs.append(torch.load(d / "model_0.pt", map_location="cpu", weights_only=False))
+    stock, ours = runs
+    for key in ("actor_state_dict", "critic_state_dict"):
+        for name, p in stock[key].items():
+            assert torch.allclose(p, ours[key][name], rtol=0, atol=5e-5), (key, name)
+    assert isinstance(ours["optimizer_state_dict"]["param_groups"][0]["lr"], float)  # loads into rsl-rl's PPO too
+    assert ours["optimizer_state_dict"]["param_groups"][0]["lr"] == pytest.approx(
+        stock["optimizer_state_dict"]["param_groups"][0]["lr"], rel=1e-6)
