@@ -106,3 +106,11 @@ def test_go1_ft_training_with_graph_ppo_matches_rsl_rl(tmp_path):
     assert isinstance(ours["optimizer_state_dict"]["param_groups"][0]["lr"], float)  # loads into rsl-rl's PPO too
     assert ours["optimizer_state_dict"]["param_groups"][0]["lr"] == pytest.approx(
         stock["optimizer_state_dict"]["param_groups"][0]["lr"], rel=1e-6)
+    # a run of rsl-rl's PPO resumes with GraphPPO: its Adam state and learning rate carry over
+    stock_run = next((tmp_path / "go1_ft").glob("*_stock"))
+    d = train.main(["--task", "go1_ft", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu",
+                    "--adaptor_iterations", "0", "--logdir", str(tmp_path), "--resume", "--load_run", stock_run.name,
+                    "--run_name", "resumed", "--cuda_graph_ppo"])
+    resumed = torch.load(d / "model_1.pt", map_location="cpu", weights_only=False)
+    steps = [float(v["step"]) for v in resumed["optimizer_state_dict"]["state"].values()]
+    assert steps and min(steps) == 2 * 20  # 20 mini-batch steps before the resume, 20 after
