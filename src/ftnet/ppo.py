@@ -116,8 +116,12 @@ class GraphPPO(PPO):
         st = self.storage
         n = st.num_envs * st.num_transitions_per_env
         mb = n // self.num_mini_batches
+        # only the groups the models read in the update (rsl-rl gathers every group, the 30 x 49 history too)
+        groups = set(self.actor.obs_groups) | set(self.critic.obs_groups)
+        if getattr(self.actor, "privileged_group", None):  # FT-Net's actor: E_theta(mu) in the update
+            groups.add(self.actor.privileged_group)
         self._flat = {
-            "obs": {k: v.flatten(0, 1) for k, v in st.observations.items()},
+            "obs": {k: v.flatten(0, 1) for k, v in st.observations.items() if k in groups},
             "actions": st.actions.flatten(0, 1),
             "values": st.values.flatten(0, 1),
             "returns": st.returns.flatten(0, 1),
