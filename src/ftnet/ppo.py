@@ -171,7 +171,8 @@ class GraphPPO(PPO):
         side.wait_stream(torch.cuda.current_stream(self.device))
         with torch.cuda.stream(side):
             for _ in range(3):
-                self._next_mini_batch()
+                if not self._next_mini_batch():  # fewer than three mini-batches in the update
+                    break
                 self._step()
         torch.cuda.current_stream(self.device).wait_stream(side)
         self._graph = torch.cuda.CUDAGraph()
