@@ -25,7 +25,7 @@ import numpy as np
 import torch
 
 from ftnet import cli, go1
-from ftnet.evaluation import CALVES, EvalCfg
+from ftnet.evaluation import CALVES, EvalCfg, per_leg
 from ftnet.faults import FaultCfg, FaultSpec, parse_fault_spec
 from ftnet.math import quat_rotate_inverse, quat_yaw
 from ftnet.observations import compose_policy_obs
@@ -173,10 +173,7 @@ def main(argv: list[str] | None = None) -> dict:
             ok, speed = trial_outcome(rec, cfg, cfg.walk_s)
             ftl.append(ok and speed >= cfg.speed_share * cfg.speed)
         out.update(SsR=100.0 * sum(ssr) / len(ssr), FTL=100.0 * sum(ftl) / len(ftl), trials=args.trials)
-        legs = [go1.LEGS[i % 4] for i in range(args.trials)]  # trial i breaks the calf of leg i % 4
-        out["per_leg"] = {leg: {"SsR": 100.0 * sum(s for s, g in zip(ssr, legs) if g == leg) / legs.count(leg),
-                                "FTL": 100.0 * sum(f for f, g in zip(ftl, legs) if g == leg) / legs.count(leg)}
-                          for leg in dict.fromkeys(legs)}
+        out["per_leg"] = {"SsR": per_leg(torch.tensor(ssr)), "FTL": per_leg(torch.tensor(ftl))}
     else:
         rec = runner.run(args.seconds, cmd, faults)
         out.update(records=rec, fell=any(r["fell"] for r in rec),
