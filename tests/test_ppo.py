@@ -7,7 +7,7 @@ import torch
 
 from rsl_rl.algorithms import PPO
 
-from ftnet.bench import TrivialEnv
+from ftnet.bench import ppo_on_fixed_rollout
 from ftnet.ppo import GraphPPO
 from ftnet.registry import load_task
 
@@ -16,24 +16,7 @@ DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])  # on a GPU 
 
 
 def _algorithm(cuda_graph: bool, desired_kl: float, device: str = "cpu"):
-    cfg = load_task("go1_flat").train.to_rsl_rl()
-    cfg["algorithm"].update(desired_kl=desired_kl)
-    if cuda_graph:
-        cfg["algorithm"].update(class_name="ftnet.ppo:GraphPPO", cuda_graph=True)
-    cfg["num_steps_per_env"] = 8
-    cfg["multi_gpu"] = None
-    torch.manual_seed(0)
-    env = TrivialEnv(32, device)
-    alg = PPO.construct_algorithm(env.get_observations(), env, cfg, device)
-    torch.manual_seed(1)  # the same rollout for both algorithms
-    obs = env.get_observations()
-    with torch.inference_mode():
-        for _ in range(8):
-            actions = alg.act(obs)
-            obs, rewards, dones, extras = env.step(actions)
-            alg.process_env_step(obs, rewards, dones, extras)
-        alg.compute_returns(obs)
-    return alg
+    return ppo_on_fixed_rollout(cuda_graph, device, num_envs=32, num_steps=8, desired_kl=desired_kl)
 
 
 @pytest.mark.parametrize("device", DEVICES)

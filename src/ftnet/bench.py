@@ -94,29 +94,38 @@ def bench_ppo_only(num_envs: int, device: str, iterations: int, cuda_graph_ppo: 
     return 1000.0 * (time.perf_counter() - t0) / iterations
 
 
-def compare_graph_ppo(device: str, updates: int = 3, num_envs: int = 4096) -> dict:
-    """GraphPPO against rsl-rl's PPO on the same rollout of the trivial env, ``updates`` updates with the same
-    permutations: the largest relative difference of the losses and the largest parameter difference (a check that
-    the recorded graph computes what rsl-rl computes; asserted on the CPU in tests/test_ppo.py)."""
+def ppo_on_fixed_rollout(cuda_graph_ppo: bool, device: str, num_envs: int, num_steps: int | None = None,
+                         desired_kl: float | None = None):
+    """go1_flat's PPO (rsl-rl's, or GraphPPO) holding one rollout of the trivial env, from fixed seeds: two calls
+    with the same arguments give the same network and the same rollout, whichever PPO."""
     from rsl_rl.algorithms import PPO
 
     from ftnet.registry import load_task
 
-    algs = []
-    for graph in (False, True):
-        cfg = dataclasses.replace(load_task("go1_flat").train, cuda_graph_ppo=graph).to_rsl_rl()
-        cfg["multi_gpu"] = None
-        torch.manual_seed(0)
-        env = TrivialEnv(num_envs, device)
-        alg = PPO.construct_algorithm(env.get_observations(), env, cfg, device)
-        torch.manual_seed(1)
-        obs = env.get_observations()
-        with torch.inference_mode():
-            for _ in range(cfg["num_steps_per_env"]):
-                obs, rewards, dones, extras = env.step(alg.act(obs))
-                alg.process_env_step(obs, rewards, dones, extras)
-            alg.compute_returns(obs)
-        algs.append(alg)
+    cfg = dataclasses.replace(load_task("go1_flat").train, cuda_graph_ppo=cuda_graph_ppo).to_rsl_rl()
+    cfg["multi_gpu"] = None
+    if num_steps is not None:
+        cfg["num_steps_per_env"] = num_steps
+    if desired_kl is not None:
+        cfg["algorithm"]["desired_kl"] = desired_kl
+    torch.manual_seed(0)
+    env = TrivialEnv(num_envs, device)
+    alg = PPO.construct_algorithm(env.get_observations(), env, cfg, device)
+    torch.manual_seed(1)
+    obs = env.get_observations()
+    with torch.inference_mode():
+        for _ in range(cfg["num_steps_per_env"]):
+            obs, rewards, dones, extras = env.step(alg.act(obs))
+            alg.process_env_step(obs, rewards, dones, extras)
+        alg.compute_returns(obs)
+    return alg
+
+
+def compare_graph_ppo(device: str, updates: int = 3, num_envs: int = 4096) -> dict:
+    """GraphPPO against rsl-rl's PPO on the same rollout of the trivial env, ``updates`` updates with the same
+    permutations: the largest relative difference of the losses and the largest parameter difference (a check that
+    the recorded graph computes what rsl-rl computes; asserted on the CPU in tests/test_ppo.py)."""
+    algs = [ppo_on_fixed_rollout(graph, device, num_envs) for graph in (False, True)]
     rel = 0.0
     for _ in range(updates):
         losses = []
