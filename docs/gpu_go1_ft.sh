@@ -8,7 +8,7 @@
 # Jobs:
 #   bench        python -m ftnet.bench: physics ceiling, env.step, training iteration, PPO alone (BENCH_ENVS)
 #   train:TASK   NUM_ENVS worlds (default 8192), seed 1, towards ITERS iterations (default 1000), TRAIN_S seconds,
-#                TRAIN_ARGS passed on to train.py (e.g. --cuda_graph_ppo)
+#                TRAIN_ARGS passed on to train.py (e.g. --cuda_graph_ppo), TRAIN_ARGS_<TASK> to that task's only
 #                (FT-Net tasks end with their adaptor phase, AdaptorCfg.after_iterations; a chunk cut short inside
 #                that phase counts as done here: finish it with adapt:TASK, FROM= that run's directory)
 #   trainpar:A,B,..  train:A, train:B, ... at the same time on the one GPU (each run is bound by the host launching
@@ -50,9 +50,10 @@ for job in "$@"; do
       [ "$remaining" -le 0 ] && { echo "$task: $ITERS iterations done"; continue; }
       args=(--resume --load_run "$(dirname "$ckpt")" --checkpoint "$it" --max_iterations "$remaining" --run_name gpu)
     fi
+    extra="TRAIN_ARGS_$task"  # per-task arguments, e.g. TRAIN_ARGS_go1_ft_noheur="--adaptor_iterations 0"
     rc=0
     timeout --preserve-status -k 60 "$TRAIN_S" python3 train.py --task "$task" --num_envs "$NUM_ENVS" --seed 1 --logdir "$RUNS" \
-      --save_interval 25 ${TRAIN_ARGS:-} "${args[@]}" >> "$OUT/train_$task.log" 2>&1 || rc=$?
+      --save_interval 25 ${TRAIN_ARGS:-} ${!extra:-} "${args[@]}" >> "$OUT/train_$task.log" 2>&1 || rc=$?
     # a SIGTERM that lands while a finished run is exiting still leaves its summary.json: that is a success
     run=$({ ls -td "$RUNS/$task"/*_gpu 2>/dev/null || true; } | head -1)
     if [ "$rc" -ne 0 ] && [ ! -f "$run/summary.json" ]; then tail -30 "$OUT/train_$task.log"; exit 1; fi

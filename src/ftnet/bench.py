@@ -13,7 +13,8 @@ Per task and world count it measures, on one device, in env steps per second at 
 * ``ppo_only_ms_per_iter`` (with ``--ppo_only_iterations``): rsl-rl's loop with a trivial env (no physics);
 
 with ``--cuda_graph_ppo`` the training rows and the PPO loop use :class:`ftnet.ppo.GraphPPO` (the mini-batch step
-as a CUDA graph), and ``ppo_only_stock_ms_per_iter`` times rsl-rl's own update in the same process;
+as a CUDA graph), and ``ppo_only_stock_ms_per_iter`` and ``train_stock_*`` time rsl-rl's own update in the same
+process (the training rows on the same env);
 
 plus the GPU memory in use and the first-step compile time. Nothing here is asserted: it prints and writes JSON.
 """
@@ -150,6 +151,29 @@ def _timed(fn, spent: dict, key: str, device: str):
     return timed
 
 
+def _bench_training(env, task, task_name: str, device: str, iterations: int, cuda_graph_ppo: bool) -> dict:
+    """``iterations`` timed FTNetRunner iterations on ``env`` (after one warm-up) and where their time goes."""
+    from ftnet.runner import FTNetRunner
+
+    train = dataclasses.replace(task.train, cuda_graph_ppo=cuda_graph_ppo)
+    runner = FTNetRunner(env, train.to_rsl_rl(), log_dir=None, device=device, task_name=task_name)
+    runner.learn(1)  # warm-up (and, with cuda_graph_ppo, the graph's capture)
+    spent = {"update": 0.0, "adaptor": 0.0}
+    for name, key in (("update", "update"), ("update_adaptor", "adaptor")):
+        if hasattr(runner.alg, name):  # time it between two synchronisations (one pair per iteration)
+            setattr(runner.alg, name, _timed(getattr(runner.alg, name), spent, key, device))
+    _sync(device)
+    t0 = time.perf_counter()
+    runner.learn(iterations)
+    _sync(device)
+    total = time.perf_counter() - t0
+    del runner
+    return {"train_steps_per_s": iterations * task.train.num_steps_per_env * env.num_envs / total,
+            "train_collect_s_per_iter": (total - spent["update"]) / iterations,
+            "train_update_s_per_iter": (spent["update"] - spent["adaptor"]) / iterations,
+            "train_adaptor_s_per_iter": spent["adaptor"] / iterations}
+
+
 def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_iterations: int,
                cuda_graph_ppo: bool = False) -> dict:
     from ftnet.env import Go1Env
@@ -185,27 +209,11 @@ def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_ite
     row["env_steps_per_s"] = _rate(env_step, steps, num_envs, device)
     row["env_over_physics"] = row["env_steps_per_s"] / row["physics_steps_per_s"]
     if train_iterations > 0:
-        from ftnet.runner import FTNetRunner
-
-        train = dataclasses.replace(task.train, cuda_graph_ppo=cuda_graph_ppo)
-        runner = FTNetRunner(env, train.to_rsl_rl(), log_dir=None, device=device, task_name=task_name)
-        runner.learn(1)  # warm-up
-        spent = {"update": 0.0, "adaptor": 0.0}
-        for name, key in (("update", "update"), ("update_adaptor", "adaptor")):
-            if hasattr(runner.alg, name):  # time it between two synchronisations (one pair per iteration)
-                setattr(runner.alg, name, _timed(getattr(runner.alg, name), spent, key, device))
-        _sync(device)
-        t0 = time.perf_counter()
-        runner.learn(train_iterations)
-        _sync(device)
-        total = time.perf_counter() - t0
-        n = train_iterations * task.train.num_steps_per_env * num_envs
-        row["train_steps_per_s"] = n / total
+        if cuda_graph_ppo:  # rsl-rl's own update first, on the same env: the two training rates side by side
+            stock = _bench_training(env, task, task_name, device, train_iterations, False)
+            row.update({k.replace("train_", "train_stock_", 1): v for k, v in stock.items()})
+        row.update(_bench_training(env, task, task_name, device, train_iterations, cuda_graph_ppo))
         row["train_over_physics"] = row["train_steps_per_s"] / row["physics_steps_per_s"]
-        row["train_collect_s_per_iter"] = (total - spent["update"]) / train_iterations
-        row["train_update_s_per_iter"] = (spent["update"] - spent["adaptor"]) / train_iterations
-        row["train_adaptor_s_per_iter"] = spent["adaptor"] / train_iterations
-        del runner
     row["gpu_mem_gb"] = _gpu_mem_gb(device)
     del env
     gc.collect()
@@ -262,6 +270,9 @@ def main(argv: list[str] | None = None) -> dict:
                 print(f"  per iteration: collect {r['train_collect_s_per_iter']:.3f} s, PPO update "
                       f"{r['train_update_s_per_iter']:.3f} s, adaptor {r['train_adaptor_s_per_iter']:.3f} s",
                       flush=True)
+            if "train_stock_steps_per_s" in r:
+                print(f"  rsl-rl's own update on the same env: {r['train_stock_steps_per_s']:.0f} steps/s, PPO update "
+                      f"{r['train_stock_update_s_per_iter']:.3f} s per iteration", flush=True)
             _write(args, card, rows, check)
     if not args.tasks:  # the PPO loop alone: one row per world count
         rows = [{"task": None, "num_envs": n, "device": device, **r, "cuda_graph_ppo": args.cuda_graph_ppo}
