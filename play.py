@@ -6,7 +6,8 @@
 
 Observation noise is off. ``--json`` writes one record per policy step for world 0 (torques as applied by the
 simulator); ``--video`` renders world 0 offscreen with MuJoCo's Renderer (needs an OpenGL backend: MUJOCO_GL=egl or
-osmesa). The printed summary gives the mean |v_x - v_x^cmd| and whether world 0 fell.
+osmesa). The printed summary gives the mean |v_x - v_x^cmd| and whether world 0 fell; its means cover world 0's first
+episode (up to a fall; the records go on with the reset world's next one).
 """
 
 from __future__ import annotations
@@ -122,9 +123,8 @@ def main(argv: list[str] | None = None) -> dict:
         env.set_faults([])  # play without --fault on a fault task: healthy robot
 
     video = _open_video(args.video, env.mjm, 1.0 / env.dt) if args.video else None
-    records, fell, vx_err = [], False, []
+    records = []
     obs = env.get_observations()
-    settle_steps = int(args.settle_s / env.dt)
     with torch.inference_mode():
         for i in range(args.steps):
             latent = actor.latent(obs)[0].tolist() if runner.is_ftnet else None  # the e that picks this action
@@ -133,7 +133,6 @@ def main(argv: list[str] | None = None) -> dict:
             obs, _, dones, extras = env.step(actions)
             # world 0 after the step (a fall resets the world: the record then shows the new episode)
             terminated = bool(dones[0]) and not bool(extras["time_outs"][0])
-            fell = fell or terminated
             rec = {
                 "t": round((i + 1) * env.dt, 6),
                 "cmd": env.commands[0].tolist(),
@@ -151,8 +150,6 @@ def main(argv: list[str] | None = None) -> dict:
                 "terminated": terminated,
             }
             records.append(rec)
-            if i >= settle_steps:
-                vx_err.append(abs(rec["base_lin_vel"][0] - rec["cmd"][0]))
             if video is not None:
                 renderer, writer = video
                 renderer.update_scene(env.sim.world_data(0), camera="track")
@@ -161,22 +158,9 @@ def main(argv: list[str] | None = None) -> dict:
         video[1].close()
         print(f"[ftnet] video written to {args.video}")
 
-    summary = {
-        "checkpoint": str(ckpt),
-        "steps": args.steps,
-        "cmd": list(cmd) if cmd else None,
-        "faults": [f"{go1.JOINT_NAMES[f.joint]}={f.alpha}@{f.onset_s}" for f in faults],
-        "mean_abs_vx_error": sum(vx_err) / len(vx_err) if vx_err else None,
-        "mean_vx": sum(r["base_lin_vel"][0] for r in records[settle_steps:]) / max(1, len(records[settle_steps:])),
-        "fell": fell,
-    }
-    if faults:  # walking before the first onset, and from 2 s after it (recovery time) to the end
-        onset = min(f.onset_s for f in faults)
-        before = [r["base_lin_vel"][0] for r in records if args.settle_s <= r["t"] < onset]
-        after = [r["base_lin_vel"][0] for r in records if r["t"] >= onset + 2.0]
-        summary["mean_vx_before_fault"] = sum(before) / len(before) if before else None
-        summary["mean_vx_after_fault"] = sum(after) / len(after) if after else None
-        summary["fell_after_fault"] = any(r["terminated"] for r in records if r["t"] >= onset)
+    summary = {"checkpoint": str(ckpt), "steps": args.steps, "cmd": list(cmd) if cmd else None,
+               "faults": [f"{go1.JOINT_NAMES[f.joint]}={f.alpha}@{f.onset_s}" for f in faults],
+               **summarize(records, args.settle_s, min((f.onset_s for f in faults), default=None))}
     print(f"[ftnet] play summary: {json.dumps(summary)}")
     if args.plot:
         from ftnet.plots import gait_plot, velocity_plot
@@ -194,6 +178,30 @@ def main(argv: list[str] | None = None) -> dict:
             json.dump(out, f)
         print(f"[ftnet] trajectory written to {args.json}")
     return summary
+
+
+def summarize(records: list[dict], settle_s: float, onset_s: float | None = None) -> dict:
+    """Walking figures of world 0's first episode (up to its fall: the env then resets it and a new one begins).
+
+    mean_abs_vx_error and mean_vx after ``settle_s``; with a failure onset, mean_vx_before_fault (settle_s to the
+    onset) and mean_vx_after_fault (from 2 s after the onset, the recovery time, to the end or the fall).
+    """
+    ended = next((k for k, r in enumerate(records) if r["terminated"]), None)
+    episode = records if ended is None else records[: ended + 1]
+    settled = [r for r in episode if r["t"] > settle_s]
+    out = {"mean_abs_vx_error": _mean([abs(r["base_lin_vel"][0] - r["cmd"][0]) for r in settled]),
+           "mean_vx": _mean([r["base_lin_vel"][0] for r in settled]),
+           "fell": ended is not None,
+           "terminated_at_s": None if ended is None else records[ended]["t"]}
+    if onset_s is not None:
+        out["mean_vx_before_fault"] = _mean([r["base_lin_vel"][0] for r in episode if settle_s <= r["t"] < onset_s])
+        out["mean_vx_after_fault"] = _mean([r["base_lin_vel"][0] for r in episode if r["t"] >= onset_s + 2.0])
+        out["fell_after_fault"] = any(r["terminated"] for r in records if r["t"] >= onset_s)
+    return out
+
+
+def _mean(xs: list[float]) -> float | None:
+    return sum(xs) / len(xs) if xs else None
 
 
 if __name__ == "__main__":

@@ -164,3 +164,21 @@ def test_terminated_run_saves_flushes_and_reports(tmp_path):
     d = train.main(["--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--logdir", str(logdir),
                     "--resume", "--load_run", run.name, "--run_name", "after_term"])
     assert (d / f"model_{last + 1}.pt").is_file()
+
+
+def test_play_summary_stops_at_the_fall():
+    # 0.5 s steps, command 0.4 m/s; 0.2 m/s before 2 s, 0.4 m/s from 2 s; a fall at 4.0 s, after which the reset
+    # world walks at 1.0 m/s in a new episode that the summary must leave out
+    recs = [{"t": 0.5 * k, "cmd": [0.4, 0.0, 0.0], "base_lin_vel": [0.2 if 0.5 * k < 2.0 else 0.4, 0.0, 0.0],
+             "terminated": k == 8} for k in range(1, 9)]
+    recs += [{"t": t, "cmd": [0.4, 0.0, 0.0], "base_lin_vel": [1.0, 0.0, 0.0], "terminated": False} for t in (4.5, 5.0)]
+    s = play.summarize(recs, settle_s=1.0, onset_s=1.5)
+    # settled first episode: t = 1.5 (0.2), 2.0 ... 4.0 (0.4, five steps)
+    assert s["mean_vx"] == pytest.approx((0.2 + 5 * 0.4) / 6)
+    assert s["mean_abs_vx_error"] == pytest.approx(0.2 / 6)
+    assert s["mean_vx_before_fault"] == pytest.approx(0.2)  # t = 1.0 only
+    assert s["mean_vx_after_fault"] == pytest.approx(0.4)  # t = 3.5, 4.0
+    assert s["fell"] and s["fell_after_fault"] and s["terminated_at_s"] == 4.0
+    healthy = play.summarize([dict(r, terminated=False) for r in recs], settle_s=1.0)
+    assert not healthy["fell"] and healthy["terminated_at_s"] is None and "mean_vx_after_fault" not in healthy
+    assert healthy["mean_vx"] == pytest.approx((0.2 + 5 * 0.4 + 2 * 1.0) / 8)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from PIL import Image
 
-from ftnet.plots import _onsets, gait_plot, learning_curve_plot, velocity_plot
+from ftnet.plots import _falls, _onsets, gait_plot, learning_curve_plot, velocity_plot
 
 
 def records():
@@ -25,9 +25,18 @@ def test_onset_found():
     assert abs(t - 1.0) < 1e-9 and name == "FR_calf alpha=0.00"
 
 
+def test_fall_found():
+    recs = records()
+    assert _falls(recs) == []
+    recs[59]["terminated"] = True  # the step ending at t = 1.2 s
+    assert _falls(recs) == [1.2]
+
+
 def test_pngs_written(tmp_path):
+    recs = records()
+    recs[59]["terminated"] = True
     for fn, name in ((velocity_plot, "v.png"), (gait_plot, "g.png")):
-        path = fn(records(), tmp_path / name)
+        path = fn(recs, tmp_path / name)
         w, h = Image.open(path).size
         assert w > 400 and h > 100
 

@@ -32,16 +32,32 @@ def _onsets(records: list[dict]) -> list[tuple[float, str]]:
     return out
 
 
+def _falls(records: list[dict]) -> list[float]:
+    """Times at which world 0 terminated (fell). The env then resets it: later records show a new episode."""
+    return [r["t"] for r in records if r.get("terminated")]
+
+
+def _mark_events(ax, records: list[dict], labels: bool) -> None:
+    """Failure onsets as red lines, falls as black dashed ones (labelled on the velocity plot)."""
+    for ts, name in _onsets(records):
+        ax.axvline(ts, color="r", lw=1)
+        if labels:
+            ax.text(ts, ax.get_ylim()[1], f" {name}", color="r", va="top", fontsize=8)
+    for ts in _falls(records):
+        ax.axvline(ts, color="k", lw=1, ls="--")
+        if labels:
+            ax.text(ts, ax.get_ylim()[0], " fell (world reset)", color="k", va="bottom", fontsize=8)
+
+
 def velocity_plot(records: list[dict], path: str | Path, title: str = "") -> Path:
-    """Fig. 6 style: commanded and measured forward velocity (base frame) over time, failure onsets marked."""
+    """Fig. 6 style: commanded and measured forward velocity (base frame) over time, failure onsets and falls
+    marked."""
     plt = _pyplot()
     t = [r["t"] for r in records]
     fig, ax = plt.subplots(figsize=(8, 3))
     ax.plot(t, [r["base_lin_vel"][0] for r in records], label="measured v_x", lw=1.2)
     ax.plot(t, [r["cmd"][0] for r in records], "--", label="commanded v_x", lw=1.2)
-    for ts, name in _onsets(records):
-        ax.axvline(ts, color="r", lw=1)
-        ax.text(ts, ax.get_ylim()[1], f" {name}", color="r", va="top", fontsize=8)
+    _mark_events(ax, records, labels=True)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("v_x [m/s]")
     ax.set_title(title or "velocity tracking through a failure")
@@ -54,7 +70,8 @@ def velocity_plot(records: list[dict], path: str | Path, title: str = "") -> Pat
 
 
 def gait_plot(records: list[dict], path: str | Path, title: str = "") -> Path:
-    """Fig. 7 style: foot contacts (FR, FL, RR, RL) over time as bars, failure onsets marked."""
+    """Fig. 7 style: foot contacts (FR, FL, RR, RL) over time as bars, failure onsets (red) and falls (dashed)
+    marked: after a fall the bars are those of the reset world's new episode."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 2.2))
     dt = records[1]["t"] - records[0]["t"] if len(records) > 1 else 0.02
@@ -70,8 +87,7 @@ def gait_plot(records: list[dict], path: str | Path, title: str = "") -> Path:
         if start is not None:
             spans.append((start, records[-1]["t"] - start))
         ax.broken_barh(spans, (3 - i - 0.4, 0.8), color="k")
-    for ts, _ in _onsets(records):
-        ax.axvline(ts, color="r", lw=1)
+    _mark_events(ax, records, labels=False)
     ax.set_yticks(range(4), list(reversed(go1.LEGS)))
     ax.set_xlabel("t [s]")
     ax.set_title(title or "foot contacts")
