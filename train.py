@@ -39,6 +39,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "(rollouts driven by E_phi, E_phi regressed on E_theta's latent)")
     p.add_argument("--cuda_graph_ppo", action="store_true",
                    help="PPO's mini-batch step as one CUDA graph (TrainCfg.cuda_graph_ppo, ftnet.ppo.GraphPPO)")
+    p.add_argument("--capture_env_step", action="store_true",
+                   help="the torch part of env.step recorded once and replayed as a CUDA graph "
+                        "(SimCfg.capture_env_step, ftnet.capture)")
     p.add_argument("--adaptor_iterations", type=int, default=None, metavar="N",
                    help="FT-Net tasks: iterations of the adaptor phase after PPO (default: the task's "
                         "AdaptorCfg.after_iterations; 0: none)")
@@ -83,6 +86,8 @@ def main(argv: list[str] | None = None) -> Path:
     cli.setup_torch(device)
     torch.manual_seed(seed)
     env_cfg = dataclasses.replace(task.env, num_envs=num_envs, seed=seed)
+    if args.capture_env_step:
+        env_cfg = dataclasses.replace(env_cfg, sim=dataclasses.replace(env_cfg.sim, capture_env_step=True))
     train_cfg = task.train
     if args.max_iterations is not None:
         train_cfg = dataclasses.replace(train_cfg, max_iterations=args.max_iterations)

@@ -7,6 +7,9 @@
 #   bash docs/gpu_go1_ft.sh train:go1_ft play:go1_ft eval   # call 3: last chunk, play check, Table II / Fig. 8
 # Jobs:
 #   bench        python -m ftnet.bench: physics ceiling, env.step, training iteration, PPO alone (BENCH_ENVS)
+#   benchgraph   python -m ftnet.bench --cuda_graph_ppo --capture_env_step on go1_ft (BENCH_ENVS): both graphs checked
+#                against the eager code and timed beside it; the options that pass their checks and pay go into
+#                $RUNS/train_flags, which later train jobs on this machine add to TRAIN_ARGS (scripts/train_flags.py)
 #   train:TASK   NUM_ENVS worlds (default 8192), seed 1, towards ITERS iterations (default 1000), TRAIN_S seconds,
 #                TRAIN_ARGS passed on to train.py (e.g. --cuda_graph_ppo), TRAIN_ARGS_<TASK> to that task's only
 #                (FT-Net tasks end with their adaptor phase, AdaptorCfg.after_iterations; a chunk cut short inside
@@ -39,6 +42,13 @@ for job in "$@"; do
       || { tail -40 "$OUT/bench.log"; exit 1; }
     grep -E "^(task|go1_|PPO)" "$OUT/bench.log"
     ;;
+  benchgraph)
+    python3 -m ftnet.bench --tasks go1_ft --num_envs ${BENCH_ENVS:-4096 8192} --steps 100 --train_iterations 5 \
+      --ppo_only_iterations 5 --cuda_graph_ppo --capture_env_step --json "$OUT/bench_graph.json" > "$OUT/bench_graph.log" 2>&1 \
+      || { tail -40 "$OUT/bench_graph.log"; exit 1; }
+    grep -E "^(task|go1_|PPO|GraphPPO|recorded|  )" "$OUT/bench_graph.log"
+    mkdir -p "$RUNS" && python3 scripts/train_flags.py "$OUT/bench_graph.json" | tee "$RUNS/train_flags"
+    ;;
   train:*)
     task=${job#train:}
     ckpt=$(last_checkpoint "$task")
@@ -53,7 +63,7 @@ for job in "$@"; do
     extra="TRAIN_ARGS_$task"  # per-task arguments, e.g. TRAIN_ARGS_go1_ft_noheur="--adaptor_iterations 0"
     rc=0
     timeout --preserve-status -k 60 "$TRAIN_S" python3 train.py --task "$task" --num_envs "$NUM_ENVS" --seed 1 --logdir "$RUNS" \
-      --save_interval 25 ${TRAIN_ARGS:-} ${!extra:-} "${args[@]}" >> "$OUT/train_$task.log" 2>&1 || rc=$?
+      --save_interval 25 ${TRAIN_ARGS:-$(cat "$RUNS/train_flags" 2>/dev/null || true)} ${!extra:-} "${args[@]}" >> "$OUT/train_$task.log" 2>&1 || rc=$?
     # a SIGTERM that lands while a finished run is exiting still leaves its summary.json: that is a success
     run=$({ ls -td "$RUNS/$task"/*_gpu 2>/dev/null || true; } | head -1)
     if [ "$rc" -ne 0 ] && [ ! -f "$run/summary.json" ]; then tail -30 "$OUT/train_$task.log"; exit 1; fi

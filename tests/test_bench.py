@@ -16,3 +16,26 @@ def test_bench_writes_rows(tmp_path):
     assert {"task", "num_envs", "physics_steps_per_s", "env_steps_per_s", "ppo_only_ms_per_iter",
             "gpu_mem_gb"} <= set(row)
     assert row["task"] == "go1_flat" and row["num_envs"] == 4 and data["card"] == "cpu"
+
+
+def test_train_flags_take_only_what_passed_and_paid():
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("train_flags", Path(__file__).parents[1] / "scripts/train_flags.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    row = {"task": "go1_ft", "env_steps_per_s": 4.1e5, "env_captured_steps_per_s": 5.6e5,
+           "train_update_s_per_iter": 0.05, "train_stock_update_s_per_iter": 0.13}
+    good = {"rows": [row], "graph_ppo_vs_rsl_rl": {"captured": True, "max_rel_loss_diff": 1e-6},
+            "captured_step_vs_eager": {"go1_ft": {"recorded": True, "max_rel_reward_diff": 0.0,
+                                                   "max_done_mismatch": 0}}}
+    assert mod.train_flags(good) == ["--cuda_graph_ppo", "--capture_env_step"]
+    wrong = {**good, "graph_ppo_vs_rsl_rl": {"captured": True, "max_rel_loss_diff": 0.2}}
+    assert mod.train_flags(wrong) == ["--capture_env_step"]
+    slower = {**good, "rows": [{**row, "env_captured_steps_per_s": 3.0e5}]}
+    assert mod.train_flags(slower) == ["--cuda_graph_ppo"]
+    mismatch = {**good, "captured_step_vs_eager": {"go1_ft": {"recorded": True, "max_rel_reward_diff": 0.0,
+                                                               "max_done_mismatch": 2}}}
+    assert mod.train_flags(mismatch) == ["--cuda_graph_ppo"]
+    assert mod.train_flags({"rows": []}) == []

@@ -111,6 +111,6 @@ def test_contact_overflow_is_reported(ft_task):
     import mujoco_warp as mjw
 
     env.sim.overflow.copy_(torch.tensor([SOLVER_LIMITS, int(mjw.OverflowType.NARROWPHASE)], dtype=torch.int32))
-    env._log_finished_episodes(torch.zeros(2, dtype=torch.bool))
-    assert float(env.extras["log"]["Sim/overflow_worlds"]) == 1.0
-    assert float(env.extras["log"]["Sim/solver_limit_worlds"]) == 1.0
+    log = dict(zip(env._log_keys, env._log_finished_episodes(torch.zeros(2, dtype=torch.bool)).tolist()))
+    assert log["Sim/overflow_worlds"] == 1.0
+    assert log["Sim/solver_limit_worlds"] == 1.0

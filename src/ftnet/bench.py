@@ -12,6 +12,8 @@ Per task and world count it measures, on one device, in env steps per second at 
   ``train_update_s_per_iter`` (PPO) and ``train_adaptor_s_per_iter`` (E_phi's regression);
 * ``ppo_only_ms_per_iter`` (with ``--ppo_only_iterations``): rsl-rl's loop with a trivial env (no physics);
 
+with ``--capture_env_step`` also ``env_captured_steps_per_s`` (the same env replaying its recorded torch part,
+:mod:`ftnet.capture`), a check of it against the eager step, and training rows that use it;
 with ``--cuda_graph_ppo`` the training rows and the PPO loop use :class:`ftnet.ppo.GraphPPO` (the mini-batch step
 as a CUDA graph), and ``ppo_only_stock_ms_per_iter`` and ``train_stock_*`` time rsl-rl's own update in the same
 process (the training rows on the same env);
@@ -174,13 +176,41 @@ def _bench_training(env, task, task_name: str, device: str, iterations: int, cud
             "train_adaptor_s_per_iter": spent["adaptor"] / iterations}
 
 
-def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_iterations: int,
-               cuda_graph_ppo: bool = False) -> dict:
+def compare_captured_step(task_name: str, device: str, num_envs: int = 1024, steps: int = 10) -> dict:
+    """Two envs of the task from the same seed, one eager and one replaying its recorded step
+    (``SimCfg.capture_env_step``), driven by the same random actions for ``steps`` steps: the largest
+    differences of observations and rewards, and worlds whose done flags differ (exactly 0 on the CPU,
+    tests/test_capture.py; on CUDA the physics itself may differ in the last bits between two envs)."""
     from ftnet.env import Go1Env
     from ftnet.registry import load_task
 
     task = load_task(task_name)
-    cfg = dataclasses.replace(task.env, num_envs=num_envs)
+    envs = [Go1Env(dataclasses.replace(task.env, num_envs=num_envs, sim=dataclasses.replace(
+        task.env.sim, capture_env_step=capture)), device) for capture in (False, True)]
+    g = torch.Generator(device=device).manual_seed(3)
+    obs_diff = rew_diff = 0.0
+    done_diff = 0
+    for _ in range(steps):
+        a = 0.5 * torch.randn(num_envs, 12, device=device, generator=g)
+        (oa, ra, da, _), (ob, rb, db, _) = (e.step(a) for e in envs)
+        obs_diff = max(obs_diff, max(float((oa[k] - ob[k]).abs().max()) for k in oa.keys()))
+        rew_diff = max(rew_diff, float((ra - rb).abs().max() / ra.abs().max().clamp(min=1e-6)))
+        done_diff = max(done_diff, int((da != db).sum()))
+    recorded = envs[1]._step_graph is not None and envs[1]._step_graph.recorded
+    del envs
+    gc.collect()
+    return {"task": task_name, "num_envs": num_envs, "steps": steps, "recorded": recorded,
+            "max_obs_diff": obs_diff, "max_rel_reward_diff": rew_diff, "max_done_mismatch": done_diff}
+
+
+def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_iterations: int,
+               cuda_graph_ppo: bool = False, capture_env_step: bool = False) -> dict:
+    from ftnet.env import Go1Env
+    from ftnet.registry import load_task
+
+    task = load_task(task_name)
+    cfg = dataclasses.replace(task.env, num_envs=num_envs,
+                              sim=dataclasses.replace(task.env.sim, capture_env_step=capture_env_step))
     t0 = time.perf_counter()
     env = Go1Env(cfg, device)
     _sync(device)
@@ -205,9 +235,17 @@ def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_ite
            "compile_s": env.sim.compile_time_s}
     row["physics_steps_per_s"] = _rate(physics, steps, num_envs, device)
     env.reset(torch.ones(num_envs, dtype=torch.bool, device=device))
+    env.capture_step = False
     _rate(env_step, 10, num_envs, device)
     row["env_steps_per_s"] = _rate(env_step, steps, num_envs, device)
     row["env_over_physics"] = row["env_steps_per_s"] / row["physics_steps_per_s"]
+    if capture_env_step:  # the same env replaying its recorded step (recorded in the warm-up)
+        env.capture_step = True
+        t0 = time.perf_counter()
+        _rate(env_step, 10, num_envs, device)
+        row["env_record_s"] = time.perf_counter() - t0
+        row["env_captured_steps_per_s"] = _rate(env_step, steps, num_envs, device)
+        row["env_captured_over_physics"] = row["env_captured_steps_per_s"] / row["physics_steps_per_s"]
     if train_iterations > 0:
         if cuda_graph_ppo:  # rsl-rl's own update first, on the same env: the two training rates side by side
             stock = _bench_training(env, task, task_name, device, train_iterations, False)
@@ -233,6 +271,9 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--cuda_graph_ppo", action="store_true",
                    help="PPO's mini-batch step as a CUDA graph (ftnet.ppo.GraphPPO) in the training rows and the PPO "
                         "loop; rsl-rl's own update is timed beside it in the PPO loop")
+    p.add_argument("--capture_env_step", action="store_true",
+                   help="also time env.step() replaying its recorded torch part (SimCfg.capture_env_step), check it "
+                        "against the eager step, and run the training rows with it")
     p.add_argument("--device", default=None)
     p.add_argument("--json", default=None, help="write the results here")
     args = p.parse_args(argv)
@@ -242,10 +283,16 @@ def main(argv: list[str] | None = None) -> dict:
     card = torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu"
     ppo = {}  # the PPO loop alone first: the cheapest figures, kept if the run is cut short
     check = None
+    checks: dict = {}
     if args.cuda_graph_ppo:
         check = compare_graph_ppo(device)
         print(f"GraphPPO vs rsl-rl's PPO, 3 updates on one rollout: {json.dumps(check)}", flush=True)
         _write(args, card, [], check)
+    if args.capture_env_step:
+        for task in args.tasks:
+            checks[task] = compare_captured_step(task, device)
+            print(f"recorded env step vs eager, {task}: {json.dumps(checks[task])}", flush=True)
+            _write(args, card, [], check, checks)
     if args.ppo_only_iterations > 0:
         for n in args.num_envs:
             ppo[n] = {"ppo_only_ms_per_iter": bench_ppo_only(n, device, args.ppo_only_iterations, args.cuda_graph_ppo)}
@@ -259,13 +306,18 @@ def main(argv: list[str] | None = None) -> dict:
           f"{'compile s':>11}")
     for task in args.tasks:
         for n in args.num_envs:
-            r = bench_task(task, n, device, args.steps, args.train_iterations, args.cuda_graph_ppo)
-            r.update(ppo.get(n, {}), cuda_graph_ppo=args.cuda_graph_ppo)
+            r = bench_task(task, n, device, args.steps, args.train_iterations, args.cuda_graph_ppo,
+                           args.capture_env_step)
+            r.update(ppo.get(n, {}), cuda_graph_ppo=args.cuda_graph_ppo, capture_env_step=args.capture_env_step)
             rows.append(r)
             train = f"{r['train_steps_per_s']:>13.0f}" if "train_steps_per_s" in r else f"{'-':>13}"
             mem = f"{r['gpu_mem_gb']:>8.1f}" if r["gpu_mem_gb"] is not None else f"{'-':>8}"
             print(f"{task:<16}{n:>7}{r['physics_steps_per_s']:>13.0f}{r['env_steps_per_s']:>13.0f}"
                   f"{r['env_over_physics']:>10.2f}{train}{mem}{r['compile_s']:>11.1f}", flush=True)
+            if "env_captured_steps_per_s" in r:
+                print(f"  env.step replaying its recorded step: {r['env_captured_steps_per_s']:.0f} steps/s "
+                      f"({r['env_captured_over_physics']:.2f} of physics; recorded in {r['env_record_s']:.1f} s)",
+                      flush=True)
             if "train_steps_per_s" in r:
                 print(f"  per iteration: collect {r['train_collect_s_per_iter']:.3f} s, PPO update "
                       f"{r['train_update_s_per_iter']:.3f} s, adaptor {r['train_adaptor_s_per_iter']:.3f} s",
@@ -273,18 +325,20 @@ def main(argv: list[str] | None = None) -> dict:
             if "train_stock_steps_per_s" in r:
                 print(f"  rsl-rl's own update on the same env: {r['train_stock_steps_per_s']:.0f} steps/s, PPO update "
                       f"{r['train_stock_update_s_per_iter']:.3f} s per iteration", flush=True)
-            _write(args, card, rows, check)
+            _write(args, card, rows, check, checks)
     if not args.tasks:  # the PPO loop alone: one row per world count
         rows = [{"task": None, "num_envs": n, "device": device, **r, "cuda_graph_ppo": args.cuda_graph_ppo}
                 for n, r in ppo.items()]
-    return _write(args, card, rows, check)
+    return _write(args, card, rows, check, checks)
 
 
-def _write(args, card: str, rows: list[dict], check: dict | None = None) -> dict:
+def _write(args, card: str, rows: list[dict], check: dict | None = None, checks: dict | None = None) -> dict:
     """The JSON so far (written after every row: a run cut short keeps what it measured)."""
     out = {"card": card, "date": date.today().isoformat(), "steps": args.steps, "rows": rows}
     if check is not None:
         out["graph_ppo_vs_rsl_rl"] = check
+    if checks:
+        out["captured_step_vs_eager"] = checks
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=1)

@@ -39,6 +39,10 @@ class SimCfg:
     (``Sim/nonfinite_resets``): a physics blow-up does not end the run."""
     use_graph: bool = True
     """Run the decimated physics step as one captured graph (CUDA graph on GPU, warp's CPU capture on CPU)."""
+    capture_env_step: bool = False
+    """Record the torch part of ``Go1Env.step`` (everything after the physics) once and replay it
+    (:mod:`ftnet.capture`: a CUDA graph on GPU, recorded aten ops on the CPU). Off: eager, as in the paper's
+    tasks; ``train.py --capture_env_step`` turns it on."""
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -27,6 +27,7 @@ from tensordict import TensorDict
 from rsl_rl.env import VecEnv
 
 from ftnet import go1, heuristics, observations
+from ftnet.capture import PersistentState, StepGraph, clone_outputs
 from ftnet.config import EnvCfg
 from ftnet.faults import FaultSpec, MotorFaults
 from ftnet.math import quat_rotate_inverse, quat_yaw, yaw_quat
@@ -87,7 +88,18 @@ class Go1Env(VecEnv):
         self._ep_reward_means = torch.zeros(len(self.reward_manager.names), device=self.device)
         self._ep_monitor_means = torch.zeros(len(self.reward_manager.monitor_names), device=self.device)
         self._ep_termination_means = torch.zeros(len(self.TERMINATION_CAUSES), device=self.device)
+        rm = self.reward_manager
+        self._log_keys = (
+            [f"Episode_Reward/{k}" for k in rm.names] + [f"Episode_Monitor/{k}" for k in rm.monitor_names]
+            + [f"Episode_Termination/{k}" for k in self.TERMINATION_CAUSES]
+            + ["Sim/overflow_worlds", "Sim/solver_limit_worlds", "Sim/nonfinite_resets"])
+        """Names of the values ``_log_finished_episodes`` returns (rsl-rl's ``extras["log"]``)."""
         self.extras: dict = {"log": {}}
+        self.capture_step = cfg.sim.capture_env_step
+        """Replay the recorded torch part of the step (``SimCfg.capture_env_step``); may be switched off and on
+        (the benchmark times both on one env)."""
+        self._step_graph: StepGraph | None = None
+        self._step_graph_key: tuple = ()
 
         all_worlds = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
         self.reset(all_worlds)
@@ -187,7 +199,30 @@ class Go1Env(VecEnv):
         self.actions = torch.clamp(actions.to(self.device), -clip, clip)
         self.sim.ctrl.copy_(self.default_dof_pos + self.cfg.action_scale * self.actions)
         self.sim.step()
+        graph = self._step_graph
+        if graph is None or not self.capture_step:
+            out = self._post_physics_step()
+            if graph is None and self.capture_step:  # after one eager step every state attribute exists: record next
+                self._step_graph = StepGraph(self._post_physics_step, PersistentState(
+                    [self, self.reward_manager, self.faults, self.rigid_body, self.sim]), self.device,
+                    generators=(self.generator,))
+        else:
+            if self._step_graph_key != self._python_choices():
+                graph = self._step_graph = StepGraph(graph.fn, graph.state, self.device, generators=(self.generator,))
+            if not graph.recorded:
+                self._step_graph_key = self._python_choices()
+                graph.record()
+            # the replay refills the same tensors every step: the caller gets copies (rsl-rl keeps obs past a step)
+            out = clone_outputs(graph.replay())
+            self._obs = out[0]
+        obs, rewards, dones, time_outs, log_values = out
+        self.extras["time_outs"] = time_outs
+        self.extras["log"] = dict(zip(self._log_keys, log_values.unbind(0)))
+        return obs, rewards, dones, self.extras
 
+    def _post_physics_step(self) -> tuple[TensorDict, torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Everything after the physics: state, terminations, rewards, resets, commands, faults, observations.
+        Returns (obs, rewards, dones, time_outs, the logged values in ``_log_keys`` order)."""
         self.episode_length_buf += 1
         qpos, qvel = self.sim.qpos, self.sim.qvel
         self.blown_up = ~(torch.isfinite(qpos).all(dim=1) & torch.isfinite(qvel).all(dim=1)) | (
@@ -202,7 +237,7 @@ class Go1Env(VecEnv):
         self._check_termination()
         rewards = self.reward_manager.compute(self, valid=~self.blown_up)
         dones = self.terminated | self.time_outs
-        self._log_finished_episodes(dones)
+        log_values = self._log_finished_episodes(dones)
         self._just_reset = torch.zeros_like(dones)
         self.reset(dones)
         self._resample_commands(self.episode_length_buf % self._resample_steps == 0)
@@ -210,8 +245,12 @@ class Go1Env(VecEnv):
         self._compute_observations()
         self.last_actions = self.actions.clone()
         self.last_dof_vel = self.dof_vel.clone()
-        self.extras["time_outs"] = self.time_outs
-        return self._obs, rewards, dones, self.extras
+        return self._obs, rewards, dones, self.time_outs, log_values
+
+    def _python_choices(self) -> tuple:
+        """What the Python code of a step branches on besides the config (fixed commands, scripted faults): a
+        recorded step bakes these in, so when they change the step is recorded anew."""
+        return (id(self._fixed_commands), self.faults is not None and self.faults.scripted)
 
     def _check_termination(self) -> None:
         tilt_limit = -math.cos(self.cfg.termination.max_tilt)
@@ -222,10 +261,10 @@ class Go1Env(VecEnv):
         ended = (self.episode_length_buf >= self.max_episode_length) | self.out_of_terrain
         self.time_outs = ended & ~self.terminated
 
-    def _log_finished_episodes(self, dones: torch.Tensor) -> None:
+    def _log_finished_episodes(self, dones: torch.Tensor) -> torch.Tensor:
         """Per-term episode reward sums (mean over the episodes that ended this step, per second of the maximum
         episode length, as legged_gym logs them) and termination causes, without host synchronisation: when no
-        episode ended, the previous means are kept."""
+        episode ended, the previous means are kept. Returns the logged values, in ``_log_keys`` order."""
         n = dones.sum()
         any_done = n > 0
         w = dones.float().unsqueeze(1) / n.clamp(min=1)
@@ -242,14 +281,12 @@ class Go1Env(VecEnv):
         steps = self.episode_length_buf.clamp(min=1).unsqueeze(1).float()
         mon_means = (rm.monitor_sums / steps * w).sum(dim=0)
         self._ep_monitor_means = torch.where(any_done, mon_means, self._ep_monitor_means)
-        log = {f"Episode_Reward/{k}": self._ep_reward_means[i] for i, k in enumerate(rm.names)}
-        log.update({f"Episode_Monitor/{k}": self._ep_monitor_means[i] for i, k in enumerate(rm.monitor_names)})
-        for i, k in enumerate(self.TERMINATION_CAUSES):
-            log[f"Episode_Termination/{k}"] = self._ep_termination_means[i]
-        log["Sim/overflow_worlds"] = ((self.sim.overflow & BUFFER_OVERFLOWS) != 0).sum().float()
-        log["Sim/solver_limit_worlds"] = ((self.sim.overflow & SOLVER_LIMITS) != 0).sum().float()
-        log["Sim/nonfinite_resets"] = self.nonfinite_resets.float()
-        self.extras["log"] = log
+        sim = torch.stack([
+            ((self.sim.overflow & BUFFER_OVERFLOWS) != 0).sum(),
+            ((self.sim.overflow & SOLVER_LIMITS) != 0).sum(),
+            self.nonfinite_resets,
+        ]).float()
+        return torch.cat([self._ep_reward_means, self._ep_monitor_means, self._ep_termination_means, sim])
 
     # ------------------------------------------------------------------------------------------------------------
     def reset(self, mask: torch.Tensor) -> None:

@@ -133,6 +133,7 @@ class MotorFaults:
                                       device=self.device)
         self._calf_cols = torch.tensor(go1.CALF_JOINTS, device=self.device)
         self._calf_lower = self._jnt_range[0, self._calf_jnt, 0].clone()
+        self._joint_ids = torch.arange(go1.NUM_JOINTS, device=self.device)
 
         n = self.num_envs
         self.healthy = torch.ones(n, go1.NUM_JOINTS, device=self.device)
@@ -148,7 +149,7 @@ class MotorFaults:
             return
         n, c = self.num_envs, self.cfg
         strength, joint = sample_faults(n, c, self.generator, self.device)
-        onehot = torch.nn.functional.one_hot(joint, go1.NUM_JOINTS).bool()
+        onehot = joint.unsqueeze(1) == self._joint_ids  # (one_hot would check its range on the host)
         healthy = torch.where(onehot, c.strength_range[0] + (c.strength_range[1] - c.strength_range[0]) * torch.rand(
             n, go1.NUM_JOINTS, device=self.device, generator=self.generator), strength)
         u = torch.rand(n, device=self.device, generator=self.generator)

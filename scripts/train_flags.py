@@ -1,0 +1,36 @@
+"""The train.py options a GPU benchmark (``python -m ftnet.bench --cuda_graph_ppo --capture_env_step``) found
+correct and faster, printed on one line for ``docs/gpu_go1_ft.sh``:
+
+* ``--cuda_graph_ppo`` when GraphPPO was recorded and its losses agree with rsl-rl's PPO on the same rollout
+  (relative difference below 1 %) and its training rows beat rsl-rl's own update;
+* ``--capture_env_step`` when the recorded env step was recorded, agrees with the eager one over its check (relative
+  reward difference below 1e-3, no done flag differing) and every row's replayed step is faster than the eager one.
+
+    python scripts/train_flags.py bench_graph.json
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+
+def train_flags(bench: dict) -> list[str]:
+    rows = [r for r in bench.get("rows", []) if r.get("task")]
+    flags = []
+    ppo = bench.get("graph_ppo_vs_rsl_rl")
+    if (ppo and ppo["captured"] and ppo["max_rel_loss_diff"] < 0.01 and rows
+            and all(r["train_update_s_per_iter"] < r["train_stock_update_s_per_iter"] for r in rows
+                    if "train_stock_update_s_per_iter" in r)):
+        flags.append("--cuda_graph_ppo")
+    checks = bench.get("captured_step_vs_eager", {})
+    if (checks and all(c["recorded"] and c["max_rel_reward_diff"] < 1e-3 and c["max_done_mismatch"] == 0
+                       for c in checks.values())
+            and rows and all(r.get("env_captured_steps_per_s", 0.0) > r["env_steps_per_s"] for r in rows)):
+        flags.append("--capture_env_step")
+    return flags
+
+
+if __name__ == "__main__":
+    with open(sys.argv[1]) as f:
+        print(" ".join(train_flags(json.load(f))))
