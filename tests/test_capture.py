@@ -149,3 +149,17 @@ def test_outputs_are_copies(ft_flat_env):
         assert first["policy"].data_ptr() != second["policy"].data_ptr()
     finally:
         env.capture_step, env._step_graph = False, None
+
+
+def test_a_failed_recording_leaves_the_state_as_it_was():
+    o = SimpleNamespace(x=torch.zeros(2))
+    buf = o.x
+
+    def step():
+        o.x = o.x + 1.0
+        return o.x if bool(o.x.sum() > 0) else -o.x  # a host read: refused while recording
+
+    graph = StepGraph(step, PersistentState([o]), torch.device("cpu"))
+    with pytest.raises(RuntimeError, match="on the host"):
+        graph.record()
+    assert not graph.recorded and o.x is buf and o.x.tolist() == [0.0, 0.0]

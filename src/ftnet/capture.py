@@ -156,36 +156,46 @@ class StepGraph:
         return self._graph is not None
 
     def record(self) -> None:
+        """Record ``fn``; if recording fails, the state is put back as it was and the error raised again."""
         self.state.restore()
         saved = self.state.snapshot()
         gen_states = [g.get_state() for g in self.generators]
-        if self.device.type == "cuda":
-            side = torch.cuda.Stream(self.device)
-            side.wait_stream(torch.cuda.current_stream(self.device))
-            with torch.cuda.stream(side):
-                for _ in range(self.warmup):
-                    self.fn()
-                    self.state.restore()
-            torch.cuda.current_stream(self.device).wait_stream(side)
+
+        def undo() -> None:
             self.state.load(saved)
             for g, s in zip(self.generators, gen_states):
                 g.set_state(s)
-            graph = torch.cuda.CUDAGraph()
-            for g in self.generators:
-                graph.register_generator_state(g)
-            with torch.cuda.graph(graph):
-                self.outputs = self.fn()
-                self.state.restore()
-            self._graph = graph  # recording a CUDA graph runs nothing: the buffers hold step t-1's state still
-        else:
-            rec = _Recorder()
-            with rec:
-                self.outputs = self.fn()
-                self.state.restore()
-            self.state.load(saved)  # the recording ran the step once: undo it
-            for g, s in zip(self.generators, gen_states):
-                g.set_state(s)
-            self._graph = _RecordedOps(rec.ops)
+
+        try:
+            if self.device.type == "cuda":
+                side = torch.cuda.Stream(self.device)
+                side.wait_stream(torch.cuda.current_stream(self.device))
+                with torch.cuda.stream(side):
+                    for _ in range(self.warmup):
+                        self.fn()
+                        self.state.restore()
+                torch.cuda.current_stream(self.device).wait_stream(side)
+                undo()
+                graph = torch.cuda.CUDAGraph()
+                for g in self.generators:
+                    graph.register_generator_state(g)
+                with torch.cuda.graph(graph):
+                    self.outputs = self.fn()
+                    self.state.restore()
+                # recording a CUDA graph runs nothing, but the code rebound attributes to its unrun outputs
+                undo()
+                self._graph = graph
+            else:
+                rec = _Recorder()
+                with rec:
+                    self.outputs = self.fn()
+                    self.state.restore()
+                undo()  # the recording ran the step once
+                self._graph = _RecordedOps(rec.ops)
+        except Exception:
+            undo()
+            self._graph, self.outputs = None, None
+            raise
 
     def replay(self) -> Any:
         """Run the recorded step; returns ``outputs`` (refilled in place)."""

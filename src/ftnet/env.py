@@ -211,10 +211,17 @@ class Go1Env(VecEnv):
                 graph = self._step_graph = StepGraph(graph.fn, graph.state, self.device, generators=(self.generator,))
             if not graph.recorded:
                 self._step_graph_key = self._python_choices()
-                graph.record()
-            # the replay refills the same tensors every step: the caller gets copies (rsl-rl keeps obs past a step)
-            out = clone_outputs(graph.replay())
-            self._obs = out[0]
+                try:
+                    graph.record()
+                except Exception as e:  # e.g. an op a CUDA graph cannot hold: the same step, eagerly
+                    print(f"[ftnet] recording env.step failed ({type(e).__name__}: {e}); running it eagerly")
+                    self.capture_step = False
+            if graph.recorded:
+                # the replay refills the same tensors every step: callers get copies (rsl-rl keeps obs past a step)
+                out = clone_outputs(graph.replay())
+                self._obs = out[0]
+            else:
+                out = self._post_physics_step()
         obs, rewards, dones, time_outs, log_values = out
         self.extras["time_outs"] = time_outs
         self.extras["log"] = dict(zip(self._log_keys, log_values.unbind(0)))
