@@ -46,7 +46,7 @@ for job in "$@"; do
     python3 -m ftnet.bench --tasks go1_ft --num_envs ${BENCH_ENVS:-4096 8192} --steps 100 --train_iterations 5 \
       --ppo_only_iterations 5 --cuda_graph_ppo --capture_env_step --json "$OUT/bench_graph.json" > "$OUT/bench_graph.log" 2>&1 \
       || { tail -40 "$OUT/bench_graph.log"; exit 1; }
-    grep -E "^(task|go1_|PPO|GraphPPO|recorded|  )" "$OUT/bench_graph.log"
+    grep -E "^(task|go1_|PPO|GraphPPO|recorded|  (env.step|per iteration|rsl-rl))" "$OUT/bench_graph.log"
     mkdir -p "$RUNS" && python3 scripts/train_flags.py "$OUT/bench_graph.json" | tee "$RUNS/train_flags"
     ;;
   train:*)
