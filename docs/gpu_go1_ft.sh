@@ -10,7 +10,7 @@
 #   benchgraph   python -m ftnet.bench --cuda_graph_ppo --capture_env_step on go1_ft (BENCH_ENVS): both graphs checked
 #                against the eager code and timed beside it; the options that pass their checks and pay go into
 #                $RUNS/train_flags, which later train jobs on this machine add to TRAIN_ARGS (scripts/train_flags.py)
-#   train:TASK   NUM_ENVS worlds (default 8192), seed 1, towards ITERS iterations (default 1000), TRAIN_S seconds,
+#   train:TASK   NUM_ENVS worlds (default 8192), seed SEED (default 1; other seeds get runs named gpu_s<SEED>), towards ITERS iterations (default 1000), TRAIN_S seconds,
 #                TRAIN_ARGS passed on to train.py (e.g. --cuda_graph_ppo), TRAIN_ARGS_<TASK> to that task's only
 #                (FT-Net tasks end with their adaptor phase, AdaptorCfg.after_iterations; a chunk cut short inside
 #                that phase counts as done here: finish it with adapt:TASK, FROM= that run's directory)
@@ -28,9 +28,11 @@ ITERS=${ITERS:-1000}
 NUM_ENVS=${NUM_ENVS:-8192}
 TRAIN_S=${TRAIN_S:-420}
 RUNS=${RUNS:-/root/runs}
+SEED=${SEED:-1}
+RUN_NAME=gpu; [ "$SEED" = 1 ] || RUN_NAME=gpu_s$SEED
 
 last_checkpoint() {  # the highest model_<it>.pt over the task's runs, or nothing
-  { ls "$RUNS/$1"/*/model_*.pt 2>/dev/null || true; } | awk -F'model_' '{split($2, a, "."); print a[1], $0}' | sort -n | tail -1 \
+  { ls "$RUNS/$1"/*_"${2:-$RUN_NAME}"/model_*.pt 2>/dev/null || true; } | awk -F'model_' '{split($2, a, "."); print a[1], $0}' | sort -n | tail -1 \
     | cut -d' ' -f2-
 }
 
@@ -53,19 +55,19 @@ for job in "$@"; do
     task=${job#train:}
     ckpt=$(last_checkpoint "$task")
     if [ -z "$ckpt" ]; then
-      args=(--max_iterations "$ITERS" --run_name gpu)
+      args=(--max_iterations "$ITERS" --run_name "$RUN_NAME")
     else
       it=$(basename "$ckpt" .pt); it=${it#model_}
       remaining=$((ITERS - it - 1))
       [ "$remaining" -le 0 ] && { echo "$task: $ITERS iterations done"; continue; }
-      args=(--resume --load_run "$(dirname "$ckpt")" --checkpoint "$it" --max_iterations "$remaining" --run_name gpu)
+      args=(--resume --load_run "$(dirname "$ckpt")" --checkpoint "$it" --max_iterations "$remaining" --run_name "$RUN_NAME")
     fi
     extra="TRAIN_ARGS_$task"  # per-task arguments, e.g. TRAIN_ARGS_go1_ft_noheur="--adaptor_iterations 0"
     rc=0
-    timeout --preserve-status -k 60 "$TRAIN_S" python3 train.py --task "$task" --num_envs "$NUM_ENVS" --seed 1 --logdir "$RUNS" \
+    timeout --preserve-status -k 60 "$TRAIN_S" python3 train.py --task "$task" --num_envs "$NUM_ENVS" --seed "$SEED" --logdir "$RUNS" \
       --save_interval 25 ${TRAIN_ARGS:-$(cat "$RUNS/train_flags" 2>/dev/null || true)} ${!extra:-} "${args[@]}" >> "$OUT/train_$task.log" 2>&1 || rc=$?
     # a SIGTERM that lands while a finished run is exiting still leaves its summary.json: that is a success
-    run=$({ ls -td "$RUNS/$task"/*_gpu 2>/dev/null || true; } | head -1)
+    run=$({ ls -td "$RUNS/$task"/*_"$RUN_NAME" 2>/dev/null || true; } | head -1)
     if [ "$rc" -ne 0 ] && [ ! -f "$run/summary.json" ]; then tail -30 "$OUT/train_$task.log"; exit 1; fi
     grep -E "^\[ftnet\]" "$OUT/train_$task.log" | tail -4
     grep -E "Mean reward|Loss/adaptor|Iteration time" "$OUT/train_$task.log" | tail -3 || true
@@ -80,9 +82,9 @@ for job in "$@"; do
     for i in "${!tasks[@]}"; do
       wait "${pids[$i]}" || fail=1
       t=${tasks[$i]}; sed "s/^/[$t] /" "$OUT/trainpar_$t.txt"; rm -f "$OUT/trainpar_$t.txt"
-      run=$({ ls -td "$RUNS/$t"/*_gpu 2>/dev/null || true; } | head -1)
+      run=$({ ls -td "$RUNS/$t"/*_"$RUN_NAME" 2>/dev/null || true; } | head -1)
       ckpt=$(last_checkpoint "$t")
-      [ -n "$run" ] && (cd "$RUNS" && tar -czf "$OUT/run_$t.tar.gz" $(find "${run#$RUNS/}" -type f ! -name 'model_*.pt') \
+      [ -n "$run" ] && (cd "$RUNS" && tar -czf "$OUT/run_${t}_$RUN_NAME.tar.gz" $(find "${run#$RUNS/}" -type f ! -name 'model_*.pt') \
         ${ckpt:+"${ckpt#$RUNS/}"}) || true
     done
     [ "$fail" -eq 0 ] || exit 1

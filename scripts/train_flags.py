@@ -3,8 +3,9 @@ correct and faster, printed on one line for ``docs/gpu_go1_ft.sh``:
 
 * ``--cuda_graph_ppo`` when GraphPPO was recorded and its losses agree with rsl-rl's PPO on the same rollout
   (relative difference below 1 %) and its training rows beat rsl-rl's own update;
-* ``--capture_env_step`` when the recorded env step was recorded, agrees with the eager one over its check (relative
-  reward difference below 1e-3, no done flag differing) and every row's replayed step is faster than the eager one.
+* ``--capture_env_step`` when the recorded env step was recorded, agrees with the eager one over its check (on the
+  worlds that did not reset: relative reward difference below 1e-3; no done flag differing), draws new random
+  numbers at every replay, and every row's replayed step is faster than the eager one.
 
     python scripts/train_flags.py bench_graph.json
 """
@@ -25,6 +26,7 @@ def train_flags(bench: dict) -> list[str]:
         flags.append("--cuda_graph_ppo")
     checks = bench.get("captured_step_vs_eager", {})
     if (checks and all(c["recorded"] and c["max_rel_reward_diff"] < 1e-3 and c["max_done_mismatch"] == 0
+                       and c.get("worlds_compared", 0) > 0 and c.get("rng", {}).get("replays_distinct")
                        for c in checks.values())
             and rows and all(r.get("env_captured_steps_per_s", 0.0) > r["env_steps_per_s"] for r in rows)):
         flags.append("--capture_env_step")

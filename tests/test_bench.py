@@ -29,13 +29,15 @@ def test_train_flags_take_only_what_passed_and_paid():
            "train_update_s_per_iter": 0.05, "train_stock_update_s_per_iter": 0.13}
     good = {"rows": [row], "graph_ppo_vs_rsl_rl": {"captured": True, "max_rel_loss_diff": 1e-6},
             "captured_step_vs_eager": {"go1_ft": {"recorded": True, "max_rel_reward_diff": 0.0,
-                                                   "max_done_mismatch": 0}}}
+                                                   "max_done_mismatch": 0, "worlds_compared": 1000,
+                                                   "rng": {"replays_distinct": True}}}}
     assert mod.train_flags(good) == ["--cuda_graph_ppo", "--capture_env_step"]
     wrong = {**good, "graph_ppo_vs_rsl_rl": {"captured": True, "max_rel_loss_diff": 0.2}}
     assert mod.train_flags(wrong) == ["--capture_env_step"]
     slower = {**good, "rows": [{**row, "env_captured_steps_per_s": 3.0e5}]}
     assert mod.train_flags(slower) == ["--cuda_graph_ppo"]
-    mismatch = {**good, "captured_step_vs_eager": {"go1_ft": {"recorded": True, "max_rel_reward_diff": 0.0,
-                                                               "max_done_mismatch": 2}}}
-    assert mod.train_flags(mismatch) == ["--cuda_graph_ppo"]
+    check = good["captured_step_vs_eager"]["go1_ft"]
+    for bad in ({"max_done_mismatch": 2}, {"max_rel_reward_diff": 0.43}, {"rng": {"replays_distinct": False}}):
+        wrong = {**good, "captured_step_vs_eager": {"go1_ft": {**check, **bad}}}
+        assert mod.train_flags(wrong) == ["--cuda_graph_ppo"], bad
     assert mod.train_flags({"rows": []}) == []

@@ -187,3 +187,20 @@ def test_device_logger_keeps_each_worlds_last_episode():
         log.process_env_step(ones, torch.tensor(dones, dtype=torch.float), {})
     assert log.episode_means() == (2.5, 2.5)
     assert log.cur_reward_sum.tolist() == [0.0, 1.0, 4.0]  # world 1 began a new episode at step 4
+
+
+def test_policy_only_checkpoint_acts_like_the_full_one(ft_run, ft_flat_env, ft_task, tmp_path):
+    from ftnet.runner import load_policy, policy_checkpoint
+
+    full = ft_run / "model_1.pt"
+    slim = policy_checkpoint(full, tmp_path / "slim" / "model_1.pt")
+    assert "optimizer_state_dict" not in torch.load(slim, weights_only=False)
+    assert slim.stat().st_size < 0.6 * full.stat().st_size
+    obs = ft_flat_env.get_observations()
+    with torch.inference_mode():
+        actions = [load_policy(ft_flat_env, ft_task, path, "cpu")[1](obs) for path in (full, slim)]
+    assert torch.equal(actions[0], actions[1])
+    # an adaptor-only phase starts from it (fresh adaptor optimiser)
+    d = train.main(["--task", "go1_ft", "--num_envs", "4", "--device", "cpu", "--logdir", str(tmp_path),
+                    "--resume", "--load_run", str(slim.parent), "--adaptor_only", "1", "--run_name", "slim"])
+    assert (d / "model_2.pt").exists()

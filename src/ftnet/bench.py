@@ -141,6 +141,63 @@ def compare_graph_ppo(device: str, updates: int = 3, num_envs: int = 4096) -> di
             "captured": bool(algs[1].use_cuda_graph and algs[1]._graph is not None)}
 
 
+GRAPH_PPO_PROBE_STAGES = ("full step", "without Adam's step", "without gradient clipping", "without backward",
+                          "without sampling actions")
+"""What :func:`probe_graph_ppo` leaves out of GraphPPO's recorded mini-batch step, cumulatively, stage by stage."""
+
+
+def _probe_stage(device: str, stage: int) -> dict:
+    """Record GraphPPO's step with the first ``stage`` pieces of GRAPH_PPO_PROBE_STAGES[1:] replaced by no-ops
+    (run in a fresh process: a failed CUDA graph capture leaves torch's default generator unusable)."""
+    import torch.distributions
+
+    if stage >= 1:
+        torch.optim.Adam.step = lambda self, *a, **k: None
+    if stage >= 2:
+        torch.nn.utils.clip_grad_norm_ = lambda *a, **k: None
+    if stage >= 3:
+        torch.Tensor.backward = lambda self, *a, **k: None
+    if stage >= 4:
+        torch.distributions.Normal.sample = lambda self, *a, **k: self.loc.detach()
+    alg = ppo_on_fixed_rollout(True, device, 1024)
+    alg._bind_storage()
+    st = alg.storage
+    alg._flat["advantages"].copy_(st.advantages.flatten(0, 1))
+    mb = st.num_envs * st.num_transitions_per_env // alg.num_mini_batches
+    alg._slices = [torch.arange(i * mb, (i + 1) * mb, device=device) for i in range(alg.num_mini_batches)]
+    alg._cursor = 0
+    try:
+        alg._capture()
+        return {"stage": GRAPH_PPO_PROBE_STAGES[stage], "captured": True}
+    except Exception as e:  # noqa: BLE001 - the probe reports whatever stopped the capture
+        return {"stage": GRAPH_PPO_PROBE_STAGES[stage], "captured": False, "error": f"{type(e).__name__}: {e}"[:400]}
+
+
+def _in_subprocess(call: str) -> dict:
+    """``call`` (an expression over this module returning a dict) evaluated in a fresh Python; its JSON result."""
+    import subprocess
+    import sys
+
+    code = f"import json, ftnet.bench as b; print('@@' + json.dumps(b.{call}))"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    for line in proc.stdout.splitlines():
+        if line.startswith("@@"):
+            return json.loads(line[2:])
+    return {"error": (proc.stderr or proc.stdout)[-600:]}
+
+
+def probe_graph_ppo(device: str) -> list[dict]:
+    """Which piece of GraphPPO's step stops its CUDA graph capture: each stage in its own process, until one
+    records (the last piece left out is then the culprit)."""
+    results = []
+    for stage in range(1, len(GRAPH_PPO_PROBE_STAGES)):  # the full step already failed
+        results.append(_in_subprocess(f"_probe_stage({device!r}, {stage})"))
+        print(f"GraphPPO capture probe: {json.dumps(results[-1])}", flush=True)
+        if results[-1].get("captured"):
+            break
+    return results
+
+
 def _timed(fn, spent: dict, key: str, device: str):
     def timed(*args, **kwargs):
         _sync(device)
@@ -178,29 +235,63 @@ def _bench_training(env, task, task_name: str, device: str, iterations: int, cud
 
 def compare_captured_step(task_name: str, device: str, num_envs: int = 1024, steps: int = 10) -> dict:
     """Two envs of the task from the same seed, one eager and one replaying its recorded step
-    (``SimCfg.capture_env_step``), driven by the same random actions for ``steps`` steps: the largest
-    differences of observations and rewards, and worlds whose done flags differ (exactly 0 on the CPU,
-    tests/test_capture.py; on CUDA the physics itself may differ in the last bits between two envs)."""
+    (``SimCfg.capture_env_step``), driven by the same random actions for ``steps`` steps, without observation
+    noise and with fixed commands, so that random draws touch only worlds that reset: the largest differences of
+    observations and rewards over the worlds that did not reset in either env, how many did, and worlds whose
+    done flags differ (all exactly 0 on the CPU, tests/test_capture.py). Where a CUDA graph's random numbers
+    differ from eager ones, only reset worlds differ; anything else is a bug of the recording (or the physics
+    differing in its last bits between two envs)."""
     from ftnet.env import Go1Env
     from ftnet.registry import load_task
 
     task = load_task(task_name)
-    envs = [Go1Env(dataclasses.replace(task.env, num_envs=num_envs, sim=dataclasses.replace(
-        task.env.sim, capture_env_step=capture)), device) for capture in (False, True)]
+    envs = [Go1Env(dataclasses.replace(
+        task.env, num_envs=num_envs, sim=dataclasses.replace(task.env.sim, capture_env_step=capture),
+        observations=dataclasses.replace(task.env.observations, add_noise=False)), device)
+        for capture in (False, True)]
+    for e in envs:
+        e.set_commands((0.35, 0.0, 0.0))
     g = torch.Generator(device=device).manual_seed(3)
     obs_diff = rew_diff = 0.0
     done_diff = 0
-    for _ in range(steps):
+    kept = torch.ones(num_envs, dtype=torch.bool, device=device)
+    for i in range(steps):
         a = 0.5 * torch.randn(num_envs, 12, device=device, generator=g)
         (oa, ra, da, _), (ob, rb, db, _) = (e.step(a) for e in envs)
-        obs_diff = max(obs_diff, max(float((oa[k] - ob[k]).abs().max()) for k in oa.keys()))
-        rew_diff = max(rew_diff, float((ra - rb).abs().max() / ra.abs().max().clamp(min=1e-6)))
+        kept &= ~(da | db)  # a world that reset drew new random numbers
+        w = kept.unsqueeze(1)
+        obs_diff = max(obs_diff, max(float(((oa[k] - ob[k]).flatten(1) * w).abs().max()) for k in oa.keys()))
+        rew_diff = max(rew_diff, float(((ra - rb) * kept).abs().max() / ra.abs().max().clamp(min=1e-6)))
         done_diff = max(done_diff, int((da != db).sum()))
     recorded = envs[1]._step_graph is not None and envs[1]._step_graph.recorded
     del envs
     gc.collect()
     return {"task": task_name, "num_envs": num_envs, "steps": steps, "recorded": recorded,
-            "max_obs_diff": obs_diff, "max_rel_reward_diff": rew_diff, "max_done_mismatch": done_diff}
+            "worlds_compared": int(kept.sum()), "max_obs_diff": obs_diff, "max_rel_reward_diff": rew_diff,
+            "max_done_mismatch": done_diff, "rng": compare_graph_rng(device)}
+
+
+def compare_graph_rng(device: str, replays: int = 3) -> dict:
+    """Random draws from a torch generator inside a recorded step (ftnet.capture.StepGraph): whether each replay
+    draws new numbers, and whether they are the numbers eager code draws from the same seed."""
+    from types import SimpleNamespace
+
+    from ftnet.capture import PersistentState, StepGraph
+
+    gen = torch.Generator(device=device).manual_seed(11)
+    o = SimpleNamespace(x=torch.zeros(4096, device=device))
+
+    def draw():
+        o.x = torch.rand(4096, device=device, generator=gen)
+        return o.x
+
+    graph = StepGraph(draw, PersistentState([o]), torch.device(device), generators=(gen,))
+    graph.record()
+    got = torch.stack([graph.replay().clone() for _ in range(replays)])
+    ref = torch.Generator(device=device).manual_seed(11)
+    want = torch.stack([torch.rand(4096, device=device, generator=ref) for _ in range(replays)])
+    return {"replays_distinct": bool((got[1:] != got[:-1]).any(dim=1).all()),
+            "mean": float(got.mean()), "matches_eager": bool(torch.equal(got, want))}
 
 
 def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_iterations: int,
@@ -285,8 +376,14 @@ def main(argv: list[str] | None = None) -> dict:
     check = None
     checks: dict = {}
     if args.cuda_graph_ppo:
-        check = compare_graph_ppo(device)
+        # in a fresh process: a failed capture would leave this one's default CUDA generator unusable
+        check = _in_subprocess(f"compare_graph_ppo({device!r})") if device.startswith("cuda") else \
+            compare_graph_ppo(device)
         print(f"GraphPPO vs rsl-rl's PPO, 3 updates on one rollout: {json.dumps(check)}", flush=True)
+        if device.startswith("cuda") and not check.get("captured"):
+            check["probe"] = probe_graph_ppo(device)
+            args.cuda_graph_ppo = False  # GraphPPO would only run eagerly: time rsl-rl's update alone
+            print("GraphPPO's capture failed: the rows below time rsl-rl's own update", flush=True)
         _write(args, card, [], check)
     if args.capture_env_step:
         for task in args.tasks:

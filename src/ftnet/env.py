@@ -213,7 +213,10 @@ class Go1Env(VecEnv):
                 self._step_graph_key = self._python_choices()
                 try:
                     graph.record()
-                except Exception as e:  # e.g. an op a CUDA graph cannot hold: the same step, eagerly
+                except Exception as e:
+                    if self.device.type == "cuda":  # a failed CUDA capture leaves torch's generators unusable
+                        raise RuntimeError(f"recording env.step as a CUDA graph failed ({type(e).__name__}: {e}); "
+                                           "run without --capture_env_step") from e
                     print(f"[ftnet] recording env.step failed ({type(e).__name__}: {e}); running it eagerly")
                     self.capture_step = False
             if graph.recorded:

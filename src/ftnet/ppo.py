@@ -203,9 +203,12 @@ class GraphPPO(PPO):
         if self.use_cuda_graph and self._graph is None:
             try:
                 self._capture()
-            except RuntimeError as e:  # keep training, eagerly, and say why
-                print(f"[ftnet] GraphPPO: CUDA graph capture failed ({e}); running the same step eagerly")
-                self.use_cuda_graph, self._graph = False, None
+            except RuntimeError as e:
+                # measured on an H100: after a failed capture torch's default CUDA generator stays in capture mode,
+                # so the eager step (its action sampling) cannot run in this process either
+                raise RuntimeError(f"GraphPPO: the CUDA graph capture of the mini-batch step failed ({e}); a failed "
+                                   "capture leaves torch's CUDA generator unusable in this process: run without "
+                                   "--cuda_graph_ppo (python -m ftnet.bench --cuda_graph_ppo probes the cause)") from e
         while self._next_mini_batch():
             if self._graph is not None:
                 self._graph.replay()

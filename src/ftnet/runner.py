@@ -233,6 +233,8 @@ class FTNetRunner(OnPolicyRunner):
             raise CheckpointError(f"{path} is not an ftnet/rsl-rl checkpoint (no actor_state_dict)")
         if self.task_name and loaded.get("task") and loaded["task"] != self.task_name:
             raise CheckpointError(f"{path} was trained on task {loaded['task']!r}, not {self.task_name!r}")
+        if load_cfg is None and "optimizer_state_dict" not in loaded:  # a policy-only checkpoint (POLICY_KEYS)
+            load_cfg = {"actor": True, "critic": True, "optimizer": False, "iteration": True}
         try:
             if self.alg.load(loaded, load_cfg, strict):
                 self.current_learning_iteration = loaded["iter"]
@@ -330,6 +332,20 @@ class FTNetRunner(OnPolicyRunner):
                                                                   "actions": {0: "batch"}}, opset_version=18,
                           dynamo=False)
         return jit_path, onnx_path, path / "adaptor.pt", path / "actor.pt"
+
+
+POLICY_KEYS = ("actor_state_dict", "critic_state_dict", "iter", "ftnet_iteration", "infos", "task")
+"""What a policy-only checkpoint keeps (:func:`policy_checkpoint`): a third of a full one, without the optimisers."""
+
+
+def policy_checkpoint(src: str | Path, dst: str | Path) -> Path:
+    """Write the checkpoint ``src`` without its optimiser states: enough for play, evaluation, export and an
+    adaptor-only phase, not for resuming PPO with its Adam moments."""
+    loaded = torch.load(src, weights_only=False, map_location="cpu")
+    dst = Path(dst)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({k: loaded[k] for k in POLICY_KEYS if k in loaded}, dst)
+    return dst
 
 
 def load_policy(env, task, checkpoint: str | Path, device: str, latent: str = "adaptor"):
