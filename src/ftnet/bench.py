@@ -255,7 +255,7 @@ def compare_captured_step(task_name: str, device: str, num_envs: int = 1024, ste
     obs_diff = rew_diff = 0.0
     done_diff = 0
     kept = torch.ones(num_envs, dtype=torch.bool, device=device)
-    for i in range(steps):
+    for _ in range(steps):
         a = 0.5 * torch.randn(num_envs, 12, device=device, generator=g)
         (oa, ra, da, _), (ob, rb, db, _) = (e.step(a) for e in envs)
         kept &= ~(da | db)  # a world that reset drew new random numbers
@@ -386,10 +386,14 @@ def main(argv: list[str] | None = None) -> dict:
             print("GraphPPO's capture failed: the rows below time rsl-rl's own update", flush=True)
         _write(args, card, [], check)
     if args.capture_env_step:
-        for task in args.tasks:
-            checks[task] = compare_captured_step(task, device)
+        for task in args.tasks:  # on CUDA in a fresh process, as for GraphPPO
+            checks[task] = _in_subprocess(f"compare_captured_step({task!r}, {device!r})") \
+                if device.startswith("cuda") else compare_captured_step(task, device)
             print(f"recorded env step vs eager, {task}: {json.dumps(checks[task])}", flush=True)
             _write(args, card, [], check, checks)
+        if not all(c.get("recorded") for c in checks.values()):
+            args.capture_env_step = False  # the recording failed: time the eager step only
+            print("recording env.step failed: the rows below time the eager step", flush=True)
     if args.ppo_only_iterations > 0:
         for n in args.num_envs:
             ppo[n] = {"ppo_only_ms_per_iter": bench_ppo_only(n, device, args.ppo_only_iterations, args.cuda_graph_ppo)}

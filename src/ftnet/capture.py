@@ -1,8 +1,8 @@
 """The torch part of an env step recorded once and replayed: one launch instead of some hundreds.
 
 After the physics graph, ``Go1Env.step`` runs several hundred small torch kernels (state refresh, terminations,
-the Table I rewards, masked resets, commands, faults, observations). At 4096 worlds on an H100 launching them
-costs a third of the step (docs/benchmarks.md). A CUDA graph replays them with one launch.
+the Table I rewards, masked resets, commands, faults, observations): eagerly 2.5 of the 9.2 ms of a go1_ft step
+at 4096 worlds on an H100, 1.6 ms replayed as one CUDA graph (docs/benchmarks.md).
 
 A recorded graph replays the same kernels on the same memory with the Python values of the recording baked in.
 The env code, however, *rebinds* its state (``self.x = torch.where(...)``): a graph recorded from it would read,
@@ -138,9 +138,9 @@ class _RecordedOps:
 class StepGraph:
     """``fn`` recorded once (a CUDA graph on CUDA, :class:`_RecordedOps` on the CPU) over ``state``.
 
-    ``record()`` runs ``warmup`` eager calls (undone afterwards: the buffers go back to their values), then records
-    ``fn`` followed by ``state.restore()``, and undoes that too when recording executes the ops (CPU); the caller
-    then calls ``replay()`` for the real step. ``outputs`` is what ``fn`` returned while recording: the tensors
+    ``record()`` runs ``warmup`` eager calls on CUDA, then records ``fn`` followed by ``state.restore()``; afterwards
+    the buffers and generators are put back as they were before (the warm-up and the CPU recording ran the step,
+    a CUDA recording rebound attributes to unrun outputs); the caller then calls ``replay()`` for the real step. ``outputs`` is what ``fn`` returned while recording: the tensors
     each replay refills. ``generators`` are the torch generators ``fn`` draws from (registered with the graph).
     """
 

@@ -203,12 +203,11 @@ class Go1Env(VecEnv):
         if graph is None or not self.capture_step:
             out = self._post_physics_step()
             if graph is None and self.capture_step:  # after one eager step every state attribute exists: record next
-                self._step_graph = StepGraph(self._post_physics_step, PersistentState(
-                    [self, self.reward_manager, self.faults, self.rigid_body, self.sim]), self.device,
-                    generators=(self.generator,))
+                self._step_graph = self._new_step_graph(PersistentState(
+                    [self, self.reward_manager, self.faults, self.rigid_body, self.sim]))
         else:
             if self._step_graph_key != self._python_choices():
-                graph = self._step_graph = StepGraph(graph.fn, graph.state, self.device, generators=(self.generator,))
+                graph = self._step_graph = self._new_step_graph(graph.state)
             if not graph.recorded:
                 self._step_graph_key = self._python_choices()
                 try:
@@ -256,6 +255,10 @@ class Go1Env(VecEnv):
         self.last_actions = self.actions.clone()
         self.last_dof_vel = self.dof_vel.clone()
         return self._obs, rewards, dones, self.time_outs, log_values
+
+    def _new_step_graph(self, state: PersistentState) -> StepGraph:
+        """The torch part of the step, to be recorded at its next call (``SimCfg.capture_env_step``)."""
+        return StepGraph(self._post_physics_step, state, self.device, generators=(self.generator,))
 
     def _python_choices(self) -> tuple:
         """What the Python code of a step branches on besides the config (fixed commands, scripted faults): a
