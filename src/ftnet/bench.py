@@ -160,12 +160,7 @@ def _probe_stage(device: str, stage: int) -> dict:
     if stage >= 4:
         torch.distributions.Normal.sample = lambda self, *a, **k: self.loc.detach()
     alg = ppo_on_fixed_rollout(True, device, 1024)
-    alg._bind_storage()
-    st = alg.storage
-    alg._flat["advantages"].copy_(st.advantages.flatten(0, 1))
-    mb = st.num_envs * st.num_transitions_per_env // alg.num_mini_batches
-    alg._slices = [torch.arange(i * mb, (i + 1) * mb, device=device) for i in range(alg.num_mini_batches)]
-    alg._cursor = 0
+    alg._begin_update()  # what GraphPPO.update does before it records
     try:
         alg._capture()
         return {"stage": GRAPH_PPO_PROBE_STAGES[stage], "captured": True}
@@ -334,7 +329,7 @@ def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_ite
         env.capture_step = True
         t0 = time.perf_counter()
         _rate(env_step, 10, num_envs, device)
-        row["env_record_s"] = time.perf_counter() - t0
+        row["env_record_s"] = time.perf_counter() - t0  # the recording and the first 10 steps
         row["env_captured_steps_per_s"] = _rate(env_step, steps, num_envs, device)
         row["env_captured_over_physics"] = row["env_captured_steps_per_s"] / row["physics_steps_per_s"]
     if train_iterations > 0:
@@ -417,7 +412,7 @@ def main(argv: list[str] | None = None) -> dict:
                   f"{r['env_over_physics']:>10.2f}{train}{mem}{r['compile_s']:>11.1f}", flush=True)
             if "env_captured_steps_per_s" in r:
                 print(f"  env.step replaying its recorded step: {r['env_captured_steps_per_s']:.0f} steps/s "
-                      f"({r['env_captured_over_physics']:.2f} of physics; recorded in {r['env_record_s']:.1f} s)",
+                      f"({r['env_captured_over_physics']:.2f} of physics; recording + 10 steps {r['env_record_s']:.1f} s)",
                       flush=True)
             if "train_steps_per_s" in r:
                 print(f"  per iteration: collect {r['train_collect_s_per_iter']:.3f} s, PPO update "

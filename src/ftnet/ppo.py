@@ -187,9 +187,8 @@ class GraphPPO(PPO):
         self._cursor += 1
         return True
 
-    def update(self) -> dict[str, float]:
-        if not self.own_step:
-            return super().update()
+    def _begin_update(self) -> None:
+        """This update's advantages into the step's buffer, rsl-rl's mini-batch permutation, totals cleared."""
         if self._flat is None:
             self._bind_storage()
         st = self.storage
@@ -200,6 +199,12 @@ class GraphPPO(PPO):
         self._slices = [perm[i * mb:(i + 1) * mb] for i in range(self.num_mini_batches)] * self.num_learning_epochs
         self._cursor = 0
         self._totals.zero_()
+
+    def update(self) -> dict[str, float]:
+        if not self.own_step:
+            return super().update()
+        self._begin_update()
+        st = self.storage
         if self.use_cuda_graph and self._graph is None:
             try:
                 self._capture()
