@@ -39,6 +39,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "(rollouts driven by E_phi, E_phi regressed on E_theta's latent)")
     p.add_argument("--cuda_graph_ppo", action="store_true",
                    help="PPO's mini-batch step as one CUDA graph (TrainCfg.cuda_graph_ppo, ftnet.ppo.GraphPPO)")
+    p.add_argument("--cuda_graph_capture_mode", default="global", choices=("global", "thread_local", "relaxed"),
+                   help="capture_error_mode of that graph's capture (TrainCfg.cuda_graph_capture_mode)")
     p.add_argument("--capture_env_step", action="store_true",
                    help="the torch part of env.step recorded once and replayed as a CUDA graph "
                         "(SimCfg.capture_env_step, ftnet.capture)")
@@ -94,7 +96,7 @@ def main(argv: list[str] | None = None) -> Path:
     if args.save_interval is not None:
         train_cfg = dataclasses.replace(train_cfg, save_interval=args.save_interval)
     if args.cuda_graph_ppo:
-        train_cfg = dataclasses.replace(train_cfg, cuda_graph_ppo=True)
+        train_cfg = dataclasses.replace(train_cfg, cuda_graph_ppo=True, cuda_graph_capture_mode=args.cuda_graph_capture_mode)
     if args.adaptor_iterations is not None and train_cfg.adaptor is not None:
         train_cfg = dataclasses.replace(train_cfg, adaptor=dataclasses.replace(
             train_cfg.adaptor, after_iterations=args.adaptor_iterations))

@@ -2,7 +2,8 @@
 correct and faster, printed on one line for ``docs/gpu_go1_ft.sh``:
 
 * ``--cuda_graph_ppo`` when GraphPPO was recorded and its losses agree with rsl-rl's PPO on the same rollout
-  (relative difference below 1 %) and its training rows beat rsl-rl's own update;
+  (relative difference below 1 %) and its training rows beat rsl-rl's own update; with
+  ``--cuda_graph_capture_mode M`` when that held only in the capture mode M the benchmark's probe found;
 * ``--capture_env_step`` when the recorded env step was recorded, agrees with the eager one over its check (on the
   worlds that did not reset: relative reward difference below 1e-3; no done flag differing), draws new random
   numbers at every replay, and every row's replayed step is faster than the eager one.
@@ -20,10 +21,12 @@ def train_flags(bench: dict) -> list[str]:
     rows = [r for r in bench.get("rows", []) if r.get("task")]
     flags = []
     ppo = bench.get("graph_ppo_vs_rsl_rl")
-    if (ppo and ppo["captured"] and ppo["max_rel_loss_diff"] < 0.01 and rows
-            and all(r["train_update_s_per_iter"] < r["train_stock_update_s_per_iter"] for r in rows
-                    if "train_stock_update_s_per_iter" in r)):
-        flags.append("--cuda_graph_ppo")
+    # recorded in the default capture mode, or, that failing, in the probe's first mode that passed the check
+    mode = ppo.get("capture_mode_used") if ppo else None
+    passed = ppo and (mode or (ppo["captured"] and ppo["max_rel_loss_diff"] < 0.01))
+    if (passed and rows and all(r["train_update_s_per_iter"] < r["train_stock_update_s_per_iter"] for r in rows
+                                if "train_stock_update_s_per_iter" in r)):
+        flags += ["--cuda_graph_ppo"] + (["--cuda_graph_capture_mode", mode] if mode else [])
     checks = bench.get("captured_step_vs_eager", {})
     if (checks and all(c["recorded"] and c["max_rel_reward_diff"] < 1e-3 and c["max_done_mismatch"] == 0
                        and c.get("worlds_compared", 0) > 0 and c.get("rng", {}).get("replays_distinct")

@@ -34,6 +34,12 @@ def test_train_flags_take_only_what_passed_and_paid():
     assert mod.train_flags(good) == ["--cuda_graph_ppo", "--capture_env_step"]
     wrong = {**good, "graph_ppo_vs_rsl_rl": {"captured": True, "max_rel_loss_diff": 0.2}}
     assert mod.train_flags(wrong) == ["--capture_env_step"]
+    # the default capture failed, the probe's "relaxed" capture passed its check: train with that mode
+    relaxed = {**good, "graph_ppo_vs_rsl_rl": {"captured": False, "capture_mode_used": "relaxed"}}
+    assert mod.train_flags(relaxed) == ["--cuda_graph_ppo", "--cuda_graph_capture_mode", "relaxed",
+                                        "--capture_env_step"]
+    failed = {**good, "graph_ppo_vs_rsl_rl": {"captured": False, "probe": []}}
+    assert mod.train_flags(failed) == ["--capture_env_step"]
     slower = {**good, "rows": [{**row, "env_captured_steps_per_s": 3.0e5}]}
     assert mod.train_flags(slower) == ["--cuda_graph_ppo"]
     check = good["captured_step_vs_eager"]["go1_ft"]

@@ -163,3 +163,20 @@ def test_a_failed_recording_leaves_the_state_as_it_was():
     with pytest.raises(RuntimeError, match="on the host"):
         graph.record()
     assert not graph.recorded and o.x is buf and o.x.tolist() == [0.0, 0.0]
+
+
+def test_failure_text_names_the_first_error():
+    """A failed CUDA capture raises cudaErrorStreamCaptureInvalidated on leaving torch.cuda.graph, while the
+    error that invalidated it is that exception's __context__: both must be reported, the first last."""
+    from ftnet.capture import failure_text
+
+    try:
+        try:
+            raise ValueError("operation not permitted when stream is capturing")
+        except ValueError:
+            raise RuntimeError("operation failed due to a previous error during capture")
+    except RuntimeError as e:
+        text = failure_text(e)
+    first, second = text.split(" | arose from: ")
+    assert first.startswith("RuntimeError: operation failed") and "test_capture.py" in first
+    assert second.startswith("ValueError: operation not permitted")

@@ -35,6 +35,8 @@ os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
 
 import torch
 
+from ftnet.capture import failure_text
+
 
 def _sync(device: str) -> None:
     if device.startswith("cuda"):
@@ -81,13 +83,15 @@ class TrivialEnv:
         return self.get_observations(), torch.randn(self.num_envs, device=self.device), dones, extras
 
 
-def bench_ppo_only(num_envs: int, device: str, iterations: int, cuda_graph_ppo: bool = False) -> float:
+def bench_ppo_only(num_envs: int, device: str, iterations: int, cuda_graph_ppo: bool = False,
+                   capture_mode: str = "global") -> float:
     """ms per rsl-rl iteration (24 steps of act/store, 5 epochs x 4 mini-batches) with the trivial env."""
     from rsl_rl.runners import OnPolicyRunner
 
     from ftnet.registry import load_task
 
-    train = dataclasses.replace(load_task("go1_flat").train, cuda_graph_ppo=cuda_graph_ppo)
+    train = dataclasses.replace(load_task("go1_flat").train, cuda_graph_ppo=cuda_graph_ppo,
+                                cuda_graph_capture_mode=capture_mode)
     runner = OnPolicyRunner(TrivialEnv(num_envs, device), train.to_rsl_rl(), log_dir=None, device=device)
     runner.learn(2)
     _sync(device)
@@ -98,14 +102,15 @@ def bench_ppo_only(num_envs: int, device: str, iterations: int, cuda_graph_ppo: 
 
 
 def ppo_on_fixed_rollout(cuda_graph_ppo: bool, device: str, num_envs: int, num_steps: int | None = None,
-                         desired_kl: float | None = None):
+                         desired_kl: float | None = None, capture_mode: str = "global"):
     """go1_flat's PPO (rsl-rl's, or GraphPPO) holding one rollout of the trivial env, from fixed seeds: two calls
     with the same arguments give the same network and the same rollout, whichever PPO."""
     from rsl_rl.algorithms import PPO
 
     from ftnet.registry import load_task
 
-    cfg = dataclasses.replace(load_task("go1_flat").train, cuda_graph_ppo=cuda_graph_ppo).to_rsl_rl()
+    cfg = dataclasses.replace(load_task("go1_flat").train, cuda_graph_ppo=cuda_graph_ppo,
+                              cuda_graph_capture_mode=capture_mode).to_rsl_rl()
     cfg["multi_gpu"] = None
     if num_steps is not None:
         cfg["num_steps_per_env"] = num_steps
@@ -124,22 +129,31 @@ def ppo_on_fixed_rollout(cuda_graph_ppo: bool, device: str, num_envs: int, num_s
     return alg
 
 
-def compare_graph_ppo(device: str, updates: int = 3, num_envs: int = 4096) -> dict:
+def compare_graph_ppo(device: str, updates: int = 3, num_envs: int = 4096, capture_mode: str = "global") -> dict:
     """GraphPPO against rsl-rl's PPO on the same rollout of the trivial env, ``updates`` updates with the same
     permutations: the largest relative difference of the losses and the largest parameter difference (a check that
-    the recorded graph computes what rsl-rl computes; asserted on the CPU in tests/test_ppo.py)."""
-    algs = [ppo_on_fixed_rollout(graph, device, num_envs) for graph in (False, True)]
+    the recorded graph computes what rsl-rl computes; asserted on the CPU in tests/test_ppo.py). A failed capture
+    returns ``captured: False`` and the error with what it arose from."""
+    algs = [ppo_on_fixed_rollout(graph, device, num_envs, capture_mode=capture_mode) for graph in (False, True)]
     rel = 0.0
     for _ in range(updates):
         losses = []
         for alg in algs:
             torch.manual_seed(2)
-            losses.append(alg.update())
+            try:
+                losses.append(alg.update())
+            except RuntimeError as e:
+                return {"capture_mode": capture_mode, "captured": False, "error": failure_text(e)}
         rel = max(rel, *(abs(losses[1][k] - losses[0][k]) / max(abs(losses[0][k]), 1e-8) for k in losses[0]))
     params = [torch.cat([p.detach().flatten() for p in (*a.actor.parameters(), *a.critic.parameters())]) for a in algs]
     return {"max_rel_loss_diff": rel, "max_param_diff": float((params[1] - params[0]).abs().max()),
-            "captured": bool(algs[1].use_cuda_graph and algs[1]._graph is not None)}
+            "captured": bool(algs[1].use_cuda_graph and algs[1]._graph is not None), "capture_mode": capture_mode}
 
+
+GRAPH_PPO_CAPTURE_MODES = ("thread_local", "relaxed")
+"""The capture modes :func:`probe_graph_ppo` tries (each checked against rsl-rl) when torch's default, "global",
+fails: a failure caused by another thread's CUDA call passes in "thread_local", one caused by an unsafe call that
+does not touch the captured work (an allocation, a query) passes in "relaxed"."""
 
 GRAPH_PPO_PROBE_STAGES = ("full step", "without Adam's step", "without gradient clipping", "without backward",
                           "without sampling actions")
@@ -165,7 +179,7 @@ def _probe_stage(device: str, stage: int) -> dict:
         alg._capture()
         return {"stage": GRAPH_PPO_PROBE_STAGES[stage], "captured": True}
     except Exception as e:  # noqa: BLE001 - the probe reports whatever stopped the capture
-        return {"stage": GRAPH_PPO_PROBE_STAGES[stage], "captured": False, "error": f"{type(e).__name__}: {e}"[:400]}
+        return {"stage": GRAPH_PPO_PROBE_STAGES[stage], "captured": False, "error": failure_text(e)}
 
 
 def _in_subprocess(call: str) -> dict:
@@ -182,9 +196,13 @@ def _in_subprocess(call: str) -> dict:
 
 
 def probe_graph_ppo(device: str) -> list[dict]:
-    """Which piece of GraphPPO's step stops its CUDA graph capture: each stage in its own process, until one
-    records (the last piece left out is then the culprit)."""
+    """After a failed capture: the full step checked in the other capture modes (GRAPH_PPO_CAPTURE_MODES); then
+    which piece of GraphPPO's step stops the default capture, each stage in its own process, until one records
+    (the last piece left out is then the culprit)."""
     results = []
+    for mode in GRAPH_PPO_CAPTURE_MODES:
+        results.append(_in_subprocess(f"compare_graph_ppo({device!r}, capture_mode={mode!r})"))
+        print(f"GraphPPO capture probe: {json.dumps(results[-1])}", flush=True)
     for stage in range(1, len(GRAPH_PPO_PROBE_STAGES)):  # the full step already failed
         results.append(_in_subprocess(f"_probe_stage({device!r}, {stage})"))
         print(f"GraphPPO capture probe: {json.dumps(results[-1])}", flush=True)
@@ -205,11 +223,12 @@ def _timed(fn, spent: dict, key: str, device: str):
     return timed
 
 
-def _bench_training(env, task, task_name: str, device: str, iterations: int, cuda_graph_ppo: bool) -> dict:
+def _bench_training(env, task, task_name: str, device: str, iterations: int, cuda_graph_ppo: bool,
+                    capture_mode: str = "global") -> dict:
     """``iterations`` timed FTNetRunner iterations on ``env`` (after one warm-up) and where their time goes."""
     from ftnet.runner import FTNetRunner
 
-    train = dataclasses.replace(task.train, cuda_graph_ppo=cuda_graph_ppo)
+    train = dataclasses.replace(task.train, cuda_graph_ppo=cuda_graph_ppo, cuda_graph_capture_mode=capture_mode)
     runner = FTNetRunner(env, train.to_rsl_rl(), log_dir=None, device=device, task_name=task_name)
     runner.learn(1)  # warm-up (and, with cuda_graph_ppo, the graph's capture)
     spent = {"update": 0.0, "adaptor": 0.0}
@@ -290,7 +309,7 @@ def compare_graph_rng(device: str, replays: int = 3) -> dict:
 
 
 def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_iterations: int,
-               cuda_graph_ppo: bool = False, capture_env_step: bool = False) -> dict:
+               cuda_graph_ppo: bool = False, capture_env_step: bool = False, capture_mode: str = "global") -> dict:
     from ftnet.env import Go1Env
     from ftnet.registry import load_task
 
@@ -336,7 +355,7 @@ def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_ite
         if cuda_graph_ppo:  # rsl-rl's own update first, on the same env: the two training rates side by side
             stock = _bench_training(env, task, task_name, device, train_iterations, False)
             row.update({k.replace("train_", "train_stock_", 1): v for k, v in stock.items()})
-        row.update(_bench_training(env, task, task_name, device, train_iterations, cuda_graph_ppo))
+        row.update(_bench_training(env, task, task_name, device, train_iterations, cuda_graph_ppo, capture_mode))
         row["train_over_physics"] = row["train_steps_per_s"] / row["physics_steps_per_s"]
     row["gpu_mem_gb"] = _gpu_mem_gb(device)
     del env
@@ -363,6 +382,7 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--device", default=None)
     p.add_argument("--json", default=None, help="write the results here")
     args = p.parse_args(argv)
+    args.capture_mode = "global"  # GraphPPO's capture_error_mode: another only if the default fails and it passes
     device = args.device or ("cuda:0" if torch.cuda.is_available() else "cpu")
     if device == "cpu":
         torch.set_num_threads(1)
@@ -377,8 +397,14 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"GraphPPO vs rsl-rl's PPO, 3 updates on one rollout: {json.dumps(check)}", flush=True)
         if device.startswith("cuda") and not check.get("captured"):
             check["probe"] = probe_graph_ppo(device)
-            args.cuda_graph_ppo = False  # GraphPPO would only run eagerly: time rsl-rl's update alone
-            print("GraphPPO's capture failed: the rows below time rsl-rl's own update", flush=True)
+            passed = [c["capture_mode"] for c in check["probe"] if c.get("captured")
+                      and c.get("capture_mode") and c["max_rel_loss_diff"] < 0.01]
+            if passed:  # time GraphPPO recorded in the first mode that passed its check
+                args.capture_mode = check["capture_mode_used"] = passed[0]
+                print(f"GraphPPO recorded in capture mode {passed[0]!r}: the rows below use it", flush=True)
+            else:
+                args.cuda_graph_ppo = False  # GraphPPO would only run eagerly: time rsl-rl's update alone
+                print("GraphPPO's capture failed: the rows below time rsl-rl's own update", flush=True)
         _write(args, card, [], check)
     if args.capture_env_step:
         for task in args.tasks:  # on CUDA in a fresh process, as for GraphPPO
@@ -391,7 +417,8 @@ def main(argv: list[str] | None = None) -> dict:
             print("recording env.step failed: the rows below time the eager step", flush=True)
     if args.ppo_only_iterations > 0:
         for n in args.num_envs:
-            ppo[n] = {"ppo_only_ms_per_iter": bench_ppo_only(n, device, args.ppo_only_iterations, args.cuda_graph_ppo)}
+            ppo[n] = {"ppo_only_ms_per_iter": bench_ppo_only(n, device, args.ppo_only_iterations, args.cuda_graph_ppo,
+                                                         args.capture_mode)}
             line = f"PPO loop alone, trivial env, {n} worlds: {ppo[n]['ppo_only_ms_per_iter']:.1f} ms per iteration"
             if args.cuda_graph_ppo:
                 ppo[n]["ppo_only_stock_ms_per_iter"] = bench_ppo_only(n, device, args.ppo_only_iterations)
@@ -403,7 +430,7 @@ def main(argv: list[str] | None = None) -> dict:
     for task in args.tasks:
         for n in args.num_envs:
             r = bench_task(task, n, device, args.steps, args.train_iterations, args.cuda_graph_ppo,
-                           args.capture_env_step)
+                           args.capture_env_step, args.capture_mode)
             r.update(ppo.get(n, {}), cuda_graph_ppo=args.cuda_graph_ppo, capture_env_step=args.capture_env_step)
             rows.append(r)
             train = f"{r['train_steps_per_s']:>13.0f}" if "train_steps_per_s" in r else f"{'-':>13}"

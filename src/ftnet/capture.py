@@ -20,7 +20,10 @@ host synchronisation (``.item()``, ``bool(tensor)``) and data-dependent shapes (
 
 from __future__ import annotations
 
-from typing import Any, Callable
+import contextlib
+import gc
+import traceback
+from typing import Any, Callable, Iterator
 
 import torch
 from torch.utils._python_dispatch import TorchDispatchMode
@@ -35,6 +38,36 @@ _REFUSED = {
     aten.unique_dim.default: "has a data-dependent shape (unique)",
     aten._unique2.default: "has a data-dependent shape (unique)",
 }
+
+
+@contextlib.contextmanager
+def cuda_graph_capture(graph: "torch.cuda.CUDAGraph", capture_error_mode: str = "global") -> Iterator[None]:
+    """``torch.cuda.graph(graph)`` with Python's cyclic garbage collector paused while recording: torch collects
+    before the capture begins, but a collection that starts inside it can free objects of other libraries (a warp
+    array or module, whose ``cudaFree`` / module unload is not allowed during a capture and invalidates it;
+    mujoco_warp issue 425 shows warp's module unload failing that way)."""
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        with torch.cuda.graph(graph, capture_error_mode=capture_error_mode):
+            yield
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
+def failure_text(e: BaseException, limit: int = 1200) -> str:
+    """``e`` with the exceptions it arose from (a failed capture's first error is usually the ``__context__`` of
+    the ``cudaErrorStreamCaptureInvalidated`` raised on leaving ``torch.cuda.graph``), and where each was raised."""
+    parts = []
+    seen = set()
+    while e is not None and id(e) not in seen:
+        seen.add(id(e))
+        frames = traceback.extract_tb(e.__traceback__)[-3:]
+        where = " <- ".join(f"{f.filename.rsplit('/', 2)[-1]}:{f.lineno} {f.name}" for f in reversed(frames))
+        parts.append(f"{type(e).__name__}: {str(e).strip()[:400]} [at {where}]")
+        e = e.__cause__ or e.__context__
+    return " | arose from: ".join(parts)[:limit]
 
 
 class PersistentState:
@@ -179,7 +212,7 @@ class StepGraph:
                 graph = torch.cuda.CUDAGraph()
                 for g in self.generators:
                     graph.register_generator_state(g)
-                with torch.cuda.graph(graph):
+                with cuda_graph_capture(graph):
                     self.outputs = self.fn()
                     self.state.restore()
                 # recording a CUDA graph runs nothing, but the code rebound attributes to its unrun outputs

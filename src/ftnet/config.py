@@ -287,6 +287,10 @@ class TrainCfg:
     cuda_graph_ppo: bool = False
     """PPO's mini-batch step recorded once as a CUDA graph and replayed (:class:`ftnet.ppo.GraphPPO`: rsl-rl's
     losses and adaptive learning rate, one launch per mini-batch); off: rsl-rl's own ``PPO.update``."""
+    cuda_graph_capture_mode: str = "global"
+    """``capture_error_mode`` of GraphPPO's capture (``torch.cuda.graph``): "global" (torch's default: a CUDA call
+    that is unsafe during capture invalidates it, from any thread), "thread_local" (only from the capturing thread)
+    or "relaxed" (such calls allowed). ``python -m ftnet.bench --cuda_graph_ppo`` checks each against rsl-rl."""
 
     def to_rsl_rl(self) -> dict[str, Any]:
         """The dict that rsl_rl's OnPolicyRunner takes."""
@@ -299,7 +303,8 @@ class TrainCfg:
         }
         algorithm = {"class_name": "PPO", **dataclasses.asdict(self.ppo)}
         if self.cuda_graph_ppo:
-            algorithm.update(class_name="ftnet.ppo:GraphPPO", cuda_graph=True)
+            algorithm.update(class_name="ftnet.ppo:GraphPPO", cuda_graph=True,
+                             capture_error_mode=self.cuda_graph_capture_mode)
         if self.symmetry:
             algorithm["symmetry_cfg"] = {"use_data_augmentation": True, "use_mirror_loss": False,
                                          "mirror_loss_coeff": 0.0, "data_augmentation_func": "ftnet.symmetry:augment"}

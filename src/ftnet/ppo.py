@@ -37,12 +37,16 @@ import torch.nn as nn
 from rsl_rl.algorithms import PPO
 from rsl_rl.modules.normalization import EmpiricalNormalization
 
+from ftnet.capture import cuda_graph_capture, failure_text
+
 
 class GraphPPO(PPO):
     """rsl-rl PPO with the mini-batch step recorded once as a CUDA graph (eager on the CPU)."""
 
-    def __init__(self, actor, critic, storage, *, cuda_graph: bool = False, **kwargs) -> None:
+    def __init__(self, actor, critic, storage, *, cuda_graph: bool = False, capture_error_mode: str = "global",
+                 **kwargs) -> None:
         super().__init__(actor, critic, storage, **kwargs)
+        self.capture_error_mode = capture_error_mode  # TrainCfg.cuda_graph_capture_mode
         # our step (``_step``) instead of rsl-rl's update: recorded as a CUDA graph on CUDA, eager on the CPU
         self.own_step = bool(cuda_graph and self._own_update)
         self.use_cuda_graph = self.own_step and torch.device(self.device).type == "cuda"
@@ -166,7 +170,8 @@ class GraphPPO(PPO):
 
     def _capture(self) -> None:
         """Record ``_step`` as a CUDA graph: warm up on a side stream (three steps on the first mini-batches,
-        real updates of this iteration), then record; the recording itself executes nothing."""
+        real updates of this iteration), then record (:func:`ftnet.capture.cuda_graph_capture`); the recording
+        itself executes nothing."""
         side = torch.cuda.Stream(device=self.device)
         side.wait_stream(torch.cuda.current_stream(self.device))
         with torch.cuda.stream(side):
@@ -175,9 +180,10 @@ class GraphPPO(PPO):
                     break
                 self._step()
         torch.cuda.current_stream(self.device).wait_stream(side)
-        self._graph = torch.cuda.CUDAGraph()
-        with torch.cuda.graph(self._graph):
+        graph = torch.cuda.CUDAGraph()
+        with cuda_graph_capture(graph, self.capture_error_mode):
             self._step()
+        self._graph = graph
 
     def _next_mini_batch(self) -> bool:
         """Write the next mini-batch's sample indices into the step's static index buffer; False when done."""
@@ -211,7 +217,7 @@ class GraphPPO(PPO):
             except RuntimeError as e:
                 # measured on an H100: after a failed capture torch's default CUDA generator stays in capture mode,
                 # so the eager step (its action sampling) cannot run in this process either
-                raise RuntimeError(f"GraphPPO: the CUDA graph capture of the mini-batch step failed ({e}); a failed "
+                raise RuntimeError(f"GraphPPO: the CUDA graph capture of the mini-batch step failed ({failure_text(e)}); a failed "
                                    "capture leaves torch's CUDA generator unusable in this process: run without "
                                    "--cuda_graph_ppo (python -m ftnet.bench --cuda_graph_ppo probes the cause)") from e
         while self._next_mini_batch():
