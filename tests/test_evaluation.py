@@ -72,7 +72,7 @@ def test_table_command_end_to_end(tmp_path):
     assert set(row) >= {"FD_0.3", "FD_0.1", "SsR", "DynR", "FTL"} and 0.0 <= row["SsR"] <= 100.0
     md = (tmp_path / "table2.md").read_text()
     assert "| drparam |" in md and "SsR [%]" in md
-    assert set(row["terrains"]["slope"]) == {"DynR", "FTL"} and "slope DynR / FTL [%]" in md
+    assert set(row["terrains"]["slope"]) == {"DynR", "FTL", "DynR_ci95", "FTL_ci95"} and "slope DynR / FTL [%]" in md
     assert out["variants"]["drparam"]["task"] == "go1_ft_drparam"
 
 
@@ -105,3 +105,28 @@ def test_onsets_spread_over_each_legs_trials():
     # 12 worlds = 3 trials per leg over 0.4 s: 2.0, 2.2, 2.4 s
     assert onset_steps(12, 2.0, 0.4, 0.02).tolist() == [100] * 4 + [110] * 4 + [120] * 4
     assert onset_steps(4, 2.0, 0.5, 0.02).tolist() == [100] * 4  # one trial per leg: at onset_s
+
+
+@pytest.mark.parametrize("k, n, lo, hi", [
+    (32, 64, 38.1, 61.9),   # p = 0.5: centre 0.5, half-width 1.96 sqrt(1/256 + 1.96^2 / 16384) / 1.06 = 0.119
+    (64, 64, 94.3, 100.0),  # all succeed: lower bound (1 + z^2/2n - z^2/2n) / (1 + z^2/n) = 1 / 1.0600 = 0.943
+    (0, 64, 0.0, 5.7),      # none succeed: the mirror image
+    (0, 0, 0.0, 100.0),     # no trials: nothing known
+])
+def test_wilson_interval_by_hand(k, n, lo, hi):
+    from ftnet.evaluation import wilson_interval
+
+    got = wilson_interval(k, n)
+    assert got[0] == pytest.approx(lo, abs=0.05) and got[1] == pytest.approx(hi, abs=0.05)
+
+
+def test_rates_carry_their_interval_into_the_table():
+    from ftnet.eval import markdown_table
+    from ftnet.evaluation import rate_with_interval
+
+    rate, ci = rate_with_interval(torch.tensor([True] * 32 + [False] * 32))
+    assert rate == 50.0 and ci == pytest.approx([38.1, 61.9], abs=0.05)
+    row = {"FD_0.3": 0.05, "FD_0.1": 0.14, "SsR": 100.0, "SsR_ci95": [94.3, 100.0], "DynR": 50.0,
+           "DynR_ci95": ci, "FTL": 50.0}  # FTL without an interval: an older result, printed as it was
+    md = markdown_table({"ftnet": row}, "T")
+    assert "| ftnet | 0.050 | 0.140 | 100.0 [94.3, 100.0] | 50.0 [38.1, 61.9] | 50.0 |" in md

@@ -62,6 +62,29 @@ def test_adaptive_learning_rate_rule(lr, kl, expected):
     assert float(alg.learning_rate) == pytest.approx(expected, rel=1e-6)
 
 
+def test_step_has_no_host_read_or_data_dependent_shape():
+    """What a CUDA graph cannot hold, checked on the CPU: the step's aten ops (forward, the adaptive rate, backward,
+    clipping and a fused Adam reading its learning rate from a tensor, as on CUDA) recorded by ftnet.capture's
+    recorder, which refuses .item() / bool(tensor) and nonzero-like ops (the GPU capture failed once; this says
+    the cause is not one of those)."""
+    from itertools import chain
+
+    from ftnet.capture import _Recorder
+
+    alg = _algorithm(True, 0.01)
+    alg.optimizer = torch.optim.Adam(chain(alg.actor.parameters(), alg.critic.parameters()), lr=alg._lr, fused=True)
+    alg._begin_update()
+    assert alg._next_mini_batch()
+    alg._step()  # Adam's state is created here, as in GraphPPO's warm-up before the capture
+    assert alg._next_mini_batch()
+    before = [p.detach().clone() for p in alg.actor.parameters()]
+    with _Recorder() as recorder:
+        alg._step()
+    names = {str(op[0]) for op in recorder.ops}
+    assert any("fused_adam" in n for n in names) and any("addmm" in n for n in names)
+    assert any(not torch.equal(b, p) for b, p in zip(before, alg.actor.parameters()))  # the step did update
+
+
 def test_off_is_rsl_rl_unchanged():
     alg = _algorithm(False, 0.01)
     assert type(alg) is PPO

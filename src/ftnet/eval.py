@@ -41,7 +41,7 @@ def terrain_table(results: dict[str, dict]) -> str:
     for name, r in results.items():
         t = r.get("terrains", {})
         rows.append(f"| {name} | " + " | ".join(
-            f"{t[k]['DynR']:.1f} / {t[k]['FTL']:.1f}" if k in t else "-" for k in kinds) + " |")
+            f"{_rate(t[k], 'DynR')} / {_rate(t[k], 'FTL')}" if k in t else "-" for k in kinds) + " |")
     return "\n### Fig. 8: complete calf failure while walking on evaluation terrains\n\n" + "\n".join(rows) + "\n"
 
 
@@ -49,9 +49,17 @@ def markdown_table(results: dict[str, dict], title: str) -> str:
     head = ["variant", "FD alpha=0.3 [m]", "FD alpha=0.1 [m]", "SsR [%]", "DynR [%]", "FTL [%]"]
     rows = [f"| {' | '.join(head)} |", f"|{'---|' * len(head)}"]
     for name, r in results.items():
-        rows.append(f"| {name} | {r['FD_0.3']:.3f} | {r['FD_0.1']:.3f} | {r['SsR']:.1f} | {r['DynR']:.1f} | "
-                    f"{r['FTL']:.1f} |")
-    return f"### {title}\n\n" + "\n".join(rows) + "\n" + terrain_table(results)
+        rows.append(f"| {name} | {r['FD_0.3']:.3f} | {r['FD_0.1']:.3f} | {_rate(r, 'SsR')} | {_rate(r, 'DynR')} | "
+                    f"{_rate(r, 'FTL')} |")
+    note = ("\nRates: success % over the trials, with the 95 % Wilson interval in brackets "
+            "(`ftnet.evaluation.wilson_interval`).\n")
+    return f"### {title}\n\n" + "\n".join(rows) + "\n" + note + terrain_table(results)
+
+
+def _rate(r: dict, key: str) -> str:
+    """``73.4 [61.5, 82.7]``: a rate with its 95 % interval where the result has one."""
+    ci = r.get(f"{key}_ci95")
+    return f"{r[key]:.1f} [{ci[0]:.1f}, {ci[1]:.1f}]" if ci else f"{r[key]:.1f}"
 
 
 def main(argv: list[str] | None = None) -> dict:

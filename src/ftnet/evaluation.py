@@ -205,16 +205,38 @@ def evaluate(task, policy_factory, device: str, cfg: EvalCfg = EvalCfg()) -> dic
     env = make_eval_env(task, cfg.ssr_trials, device, cfg)
     policy = policy_factory(env)
     ssr = recovery_trials(env, policy, (0.0, 0.0, 0.0), cfg, cfg.hold_s)
-    out["SsR"] = 100.0 * ssr["recovered"].float().mean().item()
+    out["SsR"], out["SsR_ci95"] = rate_with_interval(ssr["recovered"])
     env = make_eval_env(task, cfg.dyn_trials, device, cfg)
     policy = policy_factory(env)
     dyn = recovery_trials(env, policy, (cfg.speed, 0.0, 0.0), cfg, cfg.walk_s)
-    out["DynR"] = 100.0 * dyn["recovered"].float().mean().item()
+    out["DynR"], out["DynR_ci95"] = rate_with_interval(dyn["recovered"])
     ftl = dyn["recovered"] & (dyn["mean_speed"] >= cfg.speed_share * cfg.speed)
-    out["FTL"] = 100.0 * ftl.float().mean().item()
+    out["FTL"], out["FTL_ci95"] = rate_with_interval(ftl)
     out["DynR_mean_speed_after"] = dyn["mean_speed"].mean().item()
     out["per_leg"] = {"SsR": per_leg(ssr["recovered"]), "DynR": per_leg(dyn["recovered"]), "FTL": per_leg(ftl)}
     return out
+
+
+def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval [%] of a success rate, ``z`` = 1.96 for 95 %: with p = k / n,
+
+        (p + z^2 / 2n  -/+  z sqrt(p (1 - p) / n + z^2 / 4n^2)) / (1 + z^2 / n).
+
+    It stays inside [0, 100] and is not empty at 0 or n successes, where the normal approximation fails: 64 of 64
+    trials give [94.3, 100], so a measured 100 % does not tell SsR >= 95 % apart from 94 %."""
+    if trials <= 0:
+        return (0.0, 100.0)
+    p = successes / trials
+    centre = p + z * z / (2 * trials)
+    half = z * math.sqrt(p * (1.0 - p) / trials + z * z / (4 * trials * trials))
+    scale = 1.0 + z * z / trials
+    return (100.0 * max(0.0, (centre - half) / scale), 100.0 * min(1.0, (centre + half) / scale))
+
+
+def rate_with_interval(success: torch.Tensor) -> tuple[float, list[float]]:
+    """Success rate [%] of a boolean trial vector and its 95 % Wilson interval."""
+    k, n = int(success.sum().item()), success.numel()
+    return 100.0 * k / max(n, 1), list(wilson_interval(k, n))
 
 
 def per_leg(success: torch.Tensor) -> dict[str, float]:
@@ -239,6 +261,6 @@ def terrain_success(task, policy_factory, device: str, cfg: EvalCfg = EvalCfg(),
         env = make_eval_env(task, cfg.dyn_trials, device, cfg, terrain=terrain)
         dyn = recovery_trials(env, policy_factory(env), (cfg.speed, 0.0, 0.0), cfg, cfg.walk_s)
         ftl = dyn["recovered"] & (dyn["mean_speed"] >= cfg.speed_share * cfg.speed)
-        out[kind] = {"DynR": 100.0 * dyn["recovered"].float().mean().item(),
-                     "FTL": 100.0 * ftl.float().mean().item()}
+        (dynr, dynr_ci), (ftl_rate, ftl_ci) = rate_with_interval(dyn["recovered"]), rate_with_interval(ftl)
+        out[kind] = {"DynR": dynr, "FTL": ftl_rate, "DynR_ci95": dynr_ci, "FTL_ci95": ftl_ci}
     return out

@@ -25,7 +25,7 @@ import numpy as np
 import torch
 
 from ftnet import cli, go1
-from ftnet.evaluation import CALVES, EvalCfg, per_leg
+from ftnet.evaluation import CALVES, EvalCfg, per_leg, rate_with_interval
 from ftnet.faults import FaultCfg, FaultSpec, parse_fault_spec
 from ftnet.math import quat_rotate_inverse, quat_yaw
 from ftnet.observations import compose_policy_obs
@@ -172,7 +172,8 @@ def main(argv: list[str] | None = None) -> dict:
             rec = runner.run(cfg.onset_s + cfg.recovery_s + cfg.walk_s, (cfg.speed, 0.0, 0.0), spec)
             ok, speed = trial_outcome(rec, cfg, cfg.walk_s)
             ftl.append(ok and speed >= cfg.speed_share * cfg.speed)
-        out.update(SsR=100.0 * sum(ssr) / len(ssr), FTL=100.0 * sum(ftl) / len(ftl), trials=args.trials)
+        (ssr_rate, ssr_ci), (ftl_rate, ftl_ci) = (rate_with_interval(torch.tensor(x, dtype=torch.bool)) for x in (ssr, ftl))
+        out.update(SsR=ssr_rate, SsR_ci95=ssr_ci, FTL=ftl_rate, FTL_ci95=ftl_ci, trials=args.trials)
         out["per_leg"] = {"SsR": per_leg(torch.tensor(ssr)), "FTL": per_leg(torch.tensor(ftl))}
     else:
         rec = runner.run(args.seconds, cmd, faults)
