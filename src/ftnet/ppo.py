@@ -161,7 +161,9 @@ class GraphPPO(PPO):
         else:
             value_loss = (returns - values).pow(2).mean()
         loss = surrogate_loss + self.value_loss_coef * value_loss - self.entropy_coef * entropy
-        self.optimizer.zero_grad(set_to_none=not self.use_cuda_graph)
+        # gradients to None, as rsl-rl's update does: while recording, backward then allocates them from the
+        # graph's private pool (PyTorch's recipe for capturing a whole training step)
+        self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
         nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
