@@ -62,27 +62,52 @@ def test_adaptive_learning_rate_rule(lr, kl, expected):
     assert float(alg.learning_rate) == pytest.approx(expected, rel=1e-6)
 
 
-def test_step_has_no_host_read_or_data_dependent_shape():
-    """What a CUDA graph cannot hold, checked on the CPU: the step's aten ops (forward, the adaptive rate, backward,
-    clipping and a fused Adam reading its learning rate from a tensor, as on CUDA) recorded by ftnet.capture's
-    recorder, which refuses .item() / bool(tensor) and nonzero-like ops (the GPU capture failed once; this says
-    the cause is not one of those)."""
+def _record_step(alg) -> set[str]:
+    """GraphPPO's step as CUDA records it, on the CPU: fused Adam reading its learning rate from a tensor, one eager
+    step first (Adam's state, as in the warm-up before a capture), then one step under ftnet.capture's recorder,
+    which refuses .item() / bool(tensor) and nonzero-like ops. Returns the aten op names recorded."""
     from itertools import chain
 
     from ftnet.capture import _Recorder
 
-    alg = _algorithm(True, 0.01)
     alg.optimizer = torch.optim.Adam(chain(alg.actor.parameters(), alg.critic.parameters()), lr=alg._lr, fused=True)
     alg._begin_update()
     assert alg._next_mini_batch()
-    alg._step()  # Adam's state is created here, as in GraphPPO's warm-up before the capture
+    alg._step()
     assert alg._next_mini_batch()
     before = [p.detach().clone() for p in alg.actor.parameters()]
     with _Recorder() as recorder:
         alg._step()
-    names = {str(op[0]) for op in recorder.ops}
-    assert any("fused_adam" in n for n in names) and any("addmm" in n for n in names)
     assert any(not torch.equal(b, p) for b, p in zip(before, alg.actor.parameters()))  # the step did update
+    return {str(op[0]) for op in recorder.ops}
+
+
+def test_step_has_no_host_read_or_data_dependent_shape():
+    """What a CUDA graph cannot hold, checked on the CPU (the GPU capture failed once; this says the cause is not
+    a host read or a data-dependent shape): rsl-rl's MLP actor on the trivial env."""
+    names = _record_step(_algorithm(True, 0.01))
+    assert any("fused_adam" in n for n in names) and any("addmm" in n for n in names)
+
+
+def test_ftnet_step_has_no_host_read_or_data_dependent_shape(ft_flat_env, ft_task):
+    """The same for the step training records: FTNetPPO with FT-Net's actor (E_theta(mu) and the policy) on a
+    go1_ft rollout."""
+    import dataclasses
+
+    from ftnet.runner import FTNetRunner
+
+    train = dataclasses.replace(ft_task.train, cuda_graph_ppo=True)
+    runner = FTNetRunner(ft_flat_env, train.to_rsl_rl(), log_dir=None, device="cpu", task_name="go1_ft")
+    alg, seen = runner.alg, {}
+    update = alg.update
+
+    def record_then_update():
+        seen["names"] = _record_step(alg)
+        return update()
+
+    alg.update = record_then_update
+    runner.learn(1)
+    assert any("fused_adam" in n for n in seen["names"]) and any("addmm" in n for n in seen["names"])
 
 
 def test_off_is_rsl_rl_unchanged():
