@@ -96,7 +96,8 @@ def main(argv: list[str] | None = None) -> Path:
     if args.save_interval is not None:
         train_cfg = dataclasses.replace(train_cfg, save_interval=args.save_interval)
     if args.cuda_graph_ppo:
-        train_cfg = dataclasses.replace(train_cfg, cuda_graph_ppo=True, cuda_graph_capture_mode=args.cuda_graph_capture_mode)
+        train_cfg = dataclasses.replace(train_cfg, cuda_graph_ppo=True,
+                                        cuda_graph_capture_mode=args.cuda_graph_capture_mode)
     if args.adaptor_iterations is not None and train_cfg.adaptor is not None:
         train_cfg = dataclasses.replace(train_cfg, adaptor=dataclasses.replace(
             train_cfg.adaptor, after_iterations=args.adaptor_iterations))

@@ -210,11 +210,17 @@ def evaluate(task, policy_factory, device: str, cfg: EvalCfg = EvalCfg()) -> dic
     policy = policy_factory(env)
     dyn = recovery_trials(env, policy, (cfg.speed, 0.0, 0.0), cfg, cfg.walk_s)
     out["DynR"], out["DynR_ci95"] = rate_with_interval(dyn["recovered"])
-    ftl = dyn["recovered"] & (dyn["mean_speed"] >= cfg.speed_share * cfg.speed)
+    ftl = fault_tolerant(dyn, cfg)
     out["FTL"], out["FTL_ci95"] = rate_with_interval(ftl)
     out["DynR_mean_speed_after"] = dyn["mean_speed"].mean().item()
     out["per_leg"] = {"SsR": per_leg(ssr["recovered"]), "DynR": per_leg(dyn["recovered"]), "FTL": per_leg(ftl)}
     return out
+
+
+def fault_tolerant(dyn: dict, cfg: EvalCfg) -> torch.Tensor:
+    """FTL's success per walking trial: recovered, then a mean forward speed of at least ``speed_share`` of the
+    command."""
+    return dyn["recovered"] & (dyn["mean_speed"] >= cfg.speed_share * cfg.speed)
 
 
 def wilson_interval(successes: int, trials: int, z: float = 1.96) -> tuple[float, float]:
@@ -260,7 +266,7 @@ def terrain_success(task, policy_factory, device: str, cfg: EvalCfg = EvalCfg(),
             TerrainCfg(kind=kind)
         env = make_eval_env(task, cfg.dyn_trials, device, cfg, terrain=terrain)
         dyn = recovery_trials(env, policy_factory(env), (cfg.speed, 0.0, 0.0), cfg, cfg.walk_s)
-        ftl = dyn["recovered"] & (dyn["mean_speed"] >= cfg.speed_share * cfg.speed)
-        (dynr, dynr_ci), (ftl_rate, ftl_ci) = rate_with_interval(dyn["recovered"]), rate_with_interval(ftl)
+        (dynr, dynr_ci), (ftl_rate, ftl_ci) = rate_with_interval(dyn["recovered"]), rate_with_interval(
+            fault_tolerant(dyn, cfg))
         out[kind] = {"DynR": dynr, "FTL": ftl_rate, "DynR_ci95": dynr_ci, "FTL_ci95": ftl_ci}
     return out

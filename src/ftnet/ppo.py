@@ -219,9 +219,10 @@ class GraphPPO(PPO):
             except RuntimeError as e:
                 # measured on an H100: after a failed capture torch's default CUDA generator stays in capture mode,
                 # so the eager step (its action sampling) cannot run in this process either
-                raise RuntimeError(f"GraphPPO: the CUDA graph capture of the mini-batch step failed ({failure_text(e)}); a failed "
-                                   "capture leaves torch's CUDA generator unusable in this process: run without "
-                                   "--cuda_graph_ppo (python -m ftnet.bench --cuda_graph_ppo probes the cause)") from e
+                raise RuntimeError(
+                    f"GraphPPO: the CUDA graph capture of the mini-batch step failed ({failure_text(e)}); a failed "
+                    "capture leaves torch's CUDA generator unusable in this process: run without --cuda_graph_ppo "
+                    "(python -m ftnet.bench --cuda_graph_ppo probes the cause)") from e
         while self._next_mini_batch():
             if self._graph is not None:
                 self._graph.replay()

@@ -172,9 +172,10 @@ def main(argv: list[str] | None = None) -> dict:
             rec = runner.run(cfg.onset_s + cfg.recovery_s + cfg.walk_s, (cfg.speed, 0.0, 0.0), spec)
             ok, speed = trial_outcome(rec, cfg, cfg.walk_s)
             ftl.append(ok and speed >= cfg.speed_share * cfg.speed)
-        (ssr_rate, ssr_ci), (ftl_rate, ftl_ci) = (rate_with_interval(torch.tensor(x, dtype=torch.bool)) for x in (ssr, ftl))
+        ssr, ftl = torch.tensor(ssr, dtype=torch.bool), torch.tensor(ftl, dtype=torch.bool)
+        (ssr_rate, ssr_ci), (ftl_rate, ftl_ci) = rate_with_interval(ssr), rate_with_interval(ftl)
         out.update(SsR=ssr_rate, SsR_ci95=ssr_ci, FTL=ftl_rate, FTL_ci95=ftl_ci, trials=args.trials)
-        out["per_leg"] = {"SsR": per_leg(torch.tensor(ssr)), "FTL": per_leg(torch.tensor(ftl))}
+        out["per_leg"] = {"SsR": per_leg(ssr), "FTL": per_leg(ftl)}
     else:
         rec = runner.run(args.seconds, cmd, faults)
         out.update(records=rec, fell=any(r["fell"] for r in rec),
