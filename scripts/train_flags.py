@@ -5,8 +5,9 @@ correct and faster, printed on one line for ``docs/gpu_go1_ft.sh``:
   (relative difference below 1 %) and its training rows beat rsl-rl's own update; with
   ``--cuda_graph_capture_mode M`` when that held only in the capture mode M the benchmark's probe found;
 * ``--capture_env_step`` when the recorded env step was recorded, agrees with the eager one over its check (on the
-  worlds that did not reset: relative reward difference below 1e-3; no done flag differing), draws new random
-  numbers at every replay, and every row's replayed step is faster than the eager one.
+  worlds that did not reset: relative reward difference below 1e-3, or within twice the difference of two eager
+  envs at every step; no done flag differing), draws new random numbers at every replay, and every row's
+  replayed step is faster than the eager one.
 
     python scripts/train_flags.py bench_graph.json
 """
@@ -15,6 +16,19 @@ from __future__ import annotations
 
 import json
 import sys
+
+
+def _agrees(check: dict) -> bool:
+    """The recorded env step agrees with the eager one: no done flag differs, and the relative reward difference
+    is below 1e-3, or, where two eager envs differ too (the GPU's physics is not bit-reproducible), the recorded
+    env's differences stay within twice the control's at every step (``per_step``), observations and rewards."""
+    if check["max_done_mismatch"] != 0:
+        return False
+    if check["max_rel_reward_diff"] < 1e-3:
+        return True
+    steps = check.get("per_step")
+    return bool(steps) and all(
+        r <= 2.0 * c + 1e-5 for key in ("obs", "reward") for r, c in zip(steps[key], steps["control_" + key]))
 
 
 def train_flags(bench: dict) -> list[str]:
@@ -28,9 +42,8 @@ def train_flags(bench: dict) -> list[str]:
                                 if "train_stock_update_s_per_iter" in r)):
         flags += ["--cuda_graph_ppo"] + (["--cuda_graph_capture_mode", mode] if mode else [])
     checks = bench.get("captured_step_vs_eager", {})
-    if (checks and all(c["recorded"] and c["max_rel_reward_diff"] < 1e-3 and c["max_done_mismatch"] == 0
-                       and c.get("worlds_compared", 0) > 0 and c.get("rng", {}).get("replays_distinct")
-                       for c in checks.values())
+    if (checks and all(c["recorded"] and _agrees(c) and c.get("worlds_compared", 0) > 0
+                       and c.get("rng", {}).get("replays_distinct") for c in checks.values())
             and rows and all(r.get("env_captured_steps_per_s", 0.0) > r["env_steps_per_s"] for r in rows)):
         flags.append("--capture_env_step")
     return flags

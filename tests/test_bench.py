@@ -46,4 +46,13 @@ def test_train_flags_take_only_what_passed_and_paid():
     for bad in ({"max_done_mismatch": 2}, {"max_rel_reward_diff": 0.43}, {"rng": {"replays_distinct": False}}):
         wrong = {**good, "captured_step_vs_eager": {"go1_ft": {**check, **bad}}}
         assert mod.train_flags(wrong) == ["--cuda_graph_ppo"], bad
+    # on the GPU two eager envs differ too: the recorded env may differ as much as they do, step by step
+    noisy = {**check, "max_rel_reward_diff": 0.3,
+             "per_step": {"obs": [1e-6, 0.1, 2.0], "reward": [1e-6, 0.05, 0.3],
+                          "control_obs": [2e-6, 0.2, 1.5], "control_reward": [1e-6, 0.04, 0.4]}}
+    assert mod.train_flags({**good, "captured_step_vs_eager": {"go1_ft": noisy}}) == ["--cuda_graph_ppo",
+                                                                                     "--capture_env_step"]
+    # a recording bug: differences from the first step on, where the eager pair agrees
+    buggy = {**noisy, "per_step": {**noisy["per_step"], "obs": [0.5, 0.6, 2.0]}}
+    assert mod.train_flags({**good, "captured_step_vs_eager": {"go1_ft": buggy}}) == ["--cuda_graph_ppo"]
     assert mod.train_flags({"rows": []}) == []

@@ -248,13 +248,14 @@ def _bench_training(env, task, task_name: str, device: str, iterations: int, cud
 
 
 def compare_captured_step(task_name: str, device: str, num_envs: int = 1024, steps: int = 10) -> dict:
-    """Two envs of the task from the same seed, one eager and one replaying its recorded step
+    """Three envs of the task from the same seed, two eager and one replaying its recorded step
     (``SimCfg.capture_env_step``), driven by the same random actions for ``steps`` steps, without observation
-    noise and with fixed commands, so that random draws touch only worlds that reset: the largest differences of
-    observations and rewards over the worlds that did not reset in either env, how many did, and worlds whose
-    done flags differ (all exactly 0 on the CPU, tests/test_capture.py). Where a CUDA graph's random numbers
-    differ from eager ones, only reset worlds differ; anything else is a bug of the recording (or the physics
-    differing in its last bits between two envs)."""
+    noise and with fixed commands, so that random draws touch only worlds that reset. Per step, over the worlds
+    that reset in none of them: the largest observation difference and relative reward difference of the recorded
+    env against eager, and of the second eager env against the first (the control: on the GPU the physics need
+    not be bit-reproducible, its contact sums use atomics, and a falling robot amplifies the last bits); worlds
+    whose done flags differ. All exactly 0 on the CPU (tests/test_capture.py). A recording bug shows as recorded
+    differences above the control's, from the first step on."""
     from ftnet.env import Go1Env
     from ftnet.registry import load_task
 
@@ -262,27 +263,38 @@ def compare_captured_step(task_name: str, device: str, num_envs: int = 1024, ste
     envs = [Go1Env(dataclasses.replace(
         task.env, num_envs=num_envs, sim=dataclasses.replace(task.env.sim, capture_env_step=capture),
         observations=dataclasses.replace(task.env.observations, add_noise=False)), device)
-        for capture in (False, True)]
+        for capture in (False, False, True)]
     for e in envs:
         e.set_commands((0.35, 0.0, 0.0))
     g = torch.Generator(device=device).manual_seed(3)
-    obs_diff = rew_diff = 0.0
+    per_step = {"obs": [], "reward": [], "control_obs": [], "control_reward": []}
     done_diff = 0
     kept = torch.ones(num_envs, dtype=torch.bool, device=device)
+
+    def diffs(a, b, w):
+        (oa, ra, _, _), (ob, rb, _, _) = a, b
+        obs = max(float(((oa[k] - ob[k]).flatten(1) * w.unsqueeze(1)).abs().max()) for k in oa.keys())
+        return obs, float(((ra - rb) * w).abs().max() / ra.abs().max().clamp(min=1e-6))
+
     for _ in range(steps):
         a = 0.5 * torch.randn(num_envs, 12, device=device, generator=g)
-        (oa, ra, da, _), (ob, rb, db, _) = (e.step(a) for e in envs)
-        kept &= ~(da | db)  # a world that reset drew new random numbers
-        w = kept.unsqueeze(1)
-        obs_diff = max(obs_diff, max(float(((oa[k] - ob[k]).flatten(1) * w).abs().max()) for k in oa.keys()))
-        rew_diff = max(rew_diff, float(((ra - rb) * kept).abs().max() / ra.abs().max().clamp(min=1e-6)))
-        done_diff = max(done_diff, int((da != db).sum()))
-    recorded = envs[1]._step_graph is not None and envs[1]._step_graph.recorded
+        eager, control, recorded = (e.step(a) for e in envs)
+        for out in (control, recorded):
+            kept &= ~(eager[2] | out[2])  # a world that reset drew new random numbers
+            done_diff = max(done_diff, int((eager[2] != out[2]).sum()))
+        for prefix, out in (("", recorded), ("control_", control)):
+            obs, rew = diffs(eager, out, kept)
+            per_step[prefix + "obs"].append(obs)
+            per_step[prefix + "reward"].append(rew)
+    recorded = envs[2]._step_graph is not None and envs[2]._step_graph.recorded
     del envs
     gc.collect()
     return {"task": task_name, "num_envs": num_envs, "steps": steps, "recorded": recorded,
-            "worlds_compared": int(kept.sum()), "max_obs_diff": obs_diff, "max_rel_reward_diff": rew_diff,
-            "max_done_mismatch": done_diff, "rng": compare_graph_rng(device)}
+            "worlds_compared": int(kept.sum()), "max_obs_diff": max(per_step["obs"]),
+            "max_rel_reward_diff": max(per_step["reward"]), "max_done_mismatch": done_diff,
+            "control_max_obs_diff": max(per_step["control_obs"]),
+            "control_max_rel_reward_diff": max(per_step["control_reward"]),
+            "per_step": per_step, "rng": compare_graph_rng(device)}
 
 
 def compare_graph_rng(device: str, replays: int = 3) -> dict:
