@@ -97,6 +97,8 @@ def test_random_draws_match_the_eager_sequence():
     (lambda t: t * 2 if t.sum() > 0 else t, "on the host"),
     (lambda t: t[t > 0], "boolean mask"),
     (lambda t: torch.nonzero(t), "data-dependent"),
+    # rsl-rl's action sampling: torch.normal checks std >= 0 on the host (what stopped GraphPPO's CUDA capture)
+    (lambda t: torch.distributions.Normal(t, t, validate_args=False).sample(), "std.min"),
 ])
 def test_recording_refuses_what_a_cuda_graph_cannot_hold(body, why):
     t = torch.ones(4)

@@ -37,6 +37,10 @@ _REFUSED = {
     aten.masked_select.default: "has a data-dependent shape (masked_select)",
     aten.unique_dim.default: "has a data-dependent shape (unique)",
     aten._unique2.default: "has a data-dependent shape (unique)",
+    # torch.normal with a tensor std (Normal.sample) checks std >= 0 by reading std.min() on the host inside its
+    # kernel, below what this recorder sees: it stopped GraphPPO's CUDA capture on an H200
+    aten.normal.Tensor_Tensor: "reads std.min() on the host to check std >= 0 (torch.normal with a tensor std)",
+    aten.normal.float_Tensor: "reads std.min() on the host to check std >= 0 (torch.normal with a tensor std)",
 }
 
 
