@@ -204,3 +204,31 @@ def test_policy_only_checkpoint_acts_like_the_full_one(ft_run, ft_flat_env, ft_t
     d = train.main(["--task", "go1_ft", "--num_envs", "4", "--device", "cpu", "--logdir", str(tmp_path),
                     "--resume", "--load_run", str(slim.parent), "--adaptor_only", "1", "--run_name", "slim"])
     assert (d / "model_2.pt").exists()
+
+
+def test_sync_free_gaussian_draws_torch_normals_actions_bit_for_bit():
+    """SyncFreeGaussian samples what rsl-rl's GaussianDistribution samples from the same seed (torch.normal is
+    normal_(0, 1) scaled by std and shifted by the mean), leaves the random stream where it leaves it, and needs no
+    host read (the recorder that stands in for a CUDA graph on the CPU accepts it; torch.normal it refuses)."""
+    from rsl_rl.modules.distribution import GaussianDistribution
+
+    from ftnet.capture import _Recorder
+    from ftnet.models import SyncFreeGaussian
+
+    mean = torch.randn(64, 12)
+    draws = []
+    for cls in (GaussianDistribution, SyncFreeGaussian):
+        d = cls(12, init_std=0.7)
+        d.std_param.data = torch.linspace(0.2, 1.3, 12)
+        torch.manual_seed(4)
+        d.update(mean)
+        draws.append((d.sample(), torch.rand(3)))  # the action, then where the random stream stands
+    assert torch.equal(draws[0][0], draws[1][0]) and torch.equal(draws[0][1], draws[1][1])
+    d = SyncFreeGaussian(12)
+    d.update(mean)
+    with _Recorder():
+        d.sample()
+    g = GaussianDistribution(12)
+    g.update(mean)
+    with pytest.raises(RuntimeError, match="std.min"), _Recorder():
+        g.sample()

@@ -299,7 +299,8 @@ class TrainCfg:
             "hidden_dims": list(self.actor_hidden_dims),
             "activation": self.activation,
             "obs_normalization": self.obs_normalization,
-            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": self.init_noise_std},
+            # rsl-rl's Gaussian, sampled without torch.normal's host read (same actions, bit for bit)
+            "distribution_cfg": {"class_name": "ftnet.models:SyncFreeGaussian", "init_std": self.init_noise_std},
         }
         algorithm = {"class_name": "PPO", **dataclasses.asdict(self.ppo)}
         if self.cuda_graph_ppo:

@@ -7,6 +7,7 @@
 * pi, :class:`FTNetActor`: MLP [512, 256, 128, 12] on [o_t, e], an rsl-rl ``MLPModel`` whose latent adds e from
   E_theta (training, "encoder") or E_phi (deployment, "adaptor"), or a per-sample mix of both.
 * :class:`DeployPolicy`: E_phi and pi together, (history, o_t) -> actions, for TorchScript and ONNX export.
+* :class:`SyncFreeGaussian`: rsl-rl's Gaussian action distribution, sampled without a host synchronisation.
 """
 
 from __future__ import annotations
@@ -18,6 +19,23 @@ import torch.nn as nn
 from tensordict import TensorDict
 
 from rsl_rl.models import MLPModel
+from rsl_rl.modules.distribution import GaussianDistribution
+
+
+class SyncFreeGaussian(GaussianDistribution):
+    """rsl-rl's ``GaussianDistribution``, its actions drawn as ``mean + std * N(0, 1)``.
+
+    ``Normal.sample`` is ``torch.normal(mean, std)``, whose ATen kernel first checks ``std >= 0`` by reading
+    ``std.min()`` on the host: a device synchronisation at every policy step of a rollout, and an error inside a
+    CUDA graph (it stopped GraphPPO's capture on an H200). ``torch.normal`` itself draws ``normal_(0, 1)`` into a
+    tensor shaped like the mean and then multiplies by std and adds the mean, so this draws the same numbers from
+    the same random stream and returns the same actions, bit for bit (tests/test_ftnet_learning.py), without the check
+    (std is clamped positive by the parent class)."""
+
+    def sample(self) -> torch.Tensor:
+        d = self._distribution
+        with torch.no_grad():
+            return torch.randn_like(d.loc).mul_(d.scale).add_(d.loc)
 
 
 def _mlp(in_dim: int, hidden: tuple[int, ...], out_dim: int) -> nn.Sequential:
