@@ -145,3 +145,30 @@ def test_go1_ft_training_with_graph_ppo_matches_rsl_rl(tmp_path):
     resumed = torch.load(d / "model_1.pt", map_location="cpu", weights_only=False)
     steps = [float(v["step"]) for v in resumed["optimizer_state_dict"]["state"].values()]
     assert steps and min(steps) == 2 * 20  # 20 mini-batch steps before the resume, 20 after
+
+
+def test_go1_ft_rollout_step_has_no_host_read(ft_flat_env, ft_task):
+    """The issue's "no host synchronisation in the rollout loop", checked on the CPU: one rollout step of go1_ft
+    training (FTNetPPO's act with rsl-rl's storage, the eager env.step with physics, faults, rewards and a
+    time-out reset, the transition stored, the device logger) under the recorder that refuses host reads and
+    data-dependent shapes. Before ftnet.models.SyncFreeGaussian, act failed it (torch.normal's std check)."""
+    from ftnet.capture import _Recorder
+    from ftnet.runner import FTNetRunner
+
+    env = ft_flat_env
+    runner = FTNetRunner(env, ft_task.train.to_rsl_rl(), log_dir=None, device="cpu", task_name="go1_ft")
+    alg = runner.alg
+    alg.train_mode()
+    obs = env.get_observations()
+    with torch.inference_mode():
+        for step in range(3):
+            if step == 1:
+                env.episode_length_buf[0] = env.max_episode_length - 1  # world 0 times out in this step
+            with _Recorder() as recorder:
+                actions = alg.act(obs)
+                obs, rewards, dones, extras = env.step(actions)
+                alg.process_env_step(obs, rewards, dones, extras)
+                runner.logger.process_env_step(rewards, dones, extras)
+            if step == 1:
+                assert bool(dones[0]) and env.episode_length_buf[0] == 0  # the reset ran inside the recorder
+    assert len(recorder.ops) > 500
