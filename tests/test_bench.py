@@ -56,3 +56,13 @@ def test_train_flags_take_only_what_passed_and_paid():
     buggy = {**noisy, "per_step": {**noisy["per_step"], "obs": [0.5, 0.6, 2.0]}}
     assert mod.train_flags({**good, "captured_step_vs_eager": {"go1_ft": buggy}}) == ["--cuda_graph_ppo"]
     assert mod.train_flags({"rows": []}) == []
+
+
+def test_recorded_step_check_on_the_cpu_finds_no_difference():
+    """The GPU check of the recorded env step, run on the CPU, where the physics is reproducible: the recorded
+    env and the control env both equal the eager one exactly, step by step, from a common state each step."""
+    r = bench.compare_captured_step("go1_ft", "cpu", num_envs=4, steps=3)
+    assert r["recorded"] and r["worlds_compared"] > 0 and r["max_done_mismatch"] == 0
+    assert r["per_step"]["obs"] == r["per_step"]["control_obs"] == [0.0, 0.0, 0.0]
+    assert r["max_rel_reward_diff"] == r["control_max_rel_reward_diff"] == 0.0
+    assert r["rng"]["replays_distinct"] and r["rng"]["matches_eager"]

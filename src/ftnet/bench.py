@@ -250,12 +250,14 @@ def _bench_training(env, task, task_name: str, device: str, iterations: int, cud
 def compare_captured_step(task_name: str, device: str, num_envs: int = 1024, steps: int = 10) -> dict:
     """Three envs of the task from the same seed, two eager and one replaying its recorded step
     (``SimCfg.capture_env_step``), driven by the same random actions for ``steps`` steps, without observation
-    noise and with fixed commands, so that random draws touch only worlds that reset. Per step, over the worlds
-    that reset in none of them: the largest observation difference and relative reward difference of the recorded
-    env against eager, and of the second eager env against the first (the control: on the GPU the physics need
-    not be bit-reproducible, its contact sums use atomics, and a falling robot amplifies the last bits); worlds
-    whose done flags differ. All exactly 0 on the CPU (tests/test_capture.py). A recording bug shows as recorded
-    differences above the control's, from the first step on."""
+    noise and with fixed commands, so that random draws touch only worlds that reset. From the second step on,
+    each step starts all three from the first env's state (every state tensor and the simulator's arrays,
+    ``Go1Env.state_objects``), so differences cannot build up over steps. Per step, over the worlds that reset in
+    none of them: the largest observation difference and relative reward difference of the recorded env against
+    eager, and of the second eager env against the first (the control: on the GPU one physics step need not be
+    bit-reproducible, its contact sums use atomics); worlds whose done flags differ. All exactly 0 on the CPU
+    (tests/test_capture.py). A recording bug shows as recorded differences above the control's."""
+    from ftnet.capture import PersistentState
     from ftnet.env import Go1Env
     from ftnet.registry import load_task
 
@@ -276,8 +278,17 @@ def compare_captured_step(task_name: str, device: str, num_envs: int = 1024, ste
         obs = max(float(((oa[k] - ob[k]).flatten(1) * w.unsqueeze(1)).abs().max()) for k in oa.keys())
         return obs, float(((ra - rb) * w).abs().max() / ra.abs().max().clamp(min=1e-6))
 
-    for _ in range(steps):
+    states = None
+    for step in range(steps):
         a = 0.5 * torch.randn(num_envs, 12, device=device, generator=g)
+        if step == 1:  # every state attribute exists after one step (the recorded env records at this one)
+            states = [PersistentState(e.state_objects()) for e in envs[:2]]
+        if states:
+            states[0].restore()  # the eager env rebinds its attributes: its current values into the buffers first
+            common = states[0].snapshot()
+            states[1].load(common)
+            # the recorded env's buffers: its graph's own state once made, else a fresh one
+            (envs[2]._step_graph.state if envs[2]._step_graph else PersistentState(envs[2].state_objects())).load(common)
         eager, control, recorded = (e.step(a) for e in envs)
         for out in (control, recorded):
             kept &= ~(eager[2] | out[2])  # a world that reset drew new random numbers

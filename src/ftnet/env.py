@@ -203,8 +203,7 @@ class Go1Env(VecEnv):
         if graph is None or not self.capture_step:
             out = self._post_physics_step()
             if graph is None and self.capture_step:  # after one eager step every state attribute exists: record next
-                self._step_graph = self._new_step_graph(PersistentState(
-                    [self, self.reward_manager, self.faults, self.rigid_body, self.sim]))
+                self._step_graph = self._new_step_graph(PersistentState(self.state_objects()))
         else:
             if self._step_graph_key != self._python_choices():
                 graph = self._step_graph = self._new_step_graph(graph.state)
@@ -255,6 +254,11 @@ class Go1Env(VecEnv):
         self.last_actions = self.actions.clone()
         self.last_dof_vel = self.dof_vel.clone()
         return self._obs, rewards, dones, self.time_outs, log_values
+
+    def state_objects(self) -> list:
+        """The objects whose tensor attributes are the env's state (a recorded step keeps them in fixed buffers;
+        ``PersistentState(env.state_objects())`` also snapshots and loads a whole env, simulator views included)."""
+        return [self, self.reward_manager, self.faults, self.rigid_body, self.sim]
 
     def _new_step_graph(self, state: PersistentState) -> StepGraph:
         """The torch part of the step, to be recorded at its next call (``SimCfg.capture_env_step``)."""
