@@ -83,8 +83,10 @@ def _record_step(alg) -> set[str]:
 
 
 def test_step_has_no_host_read_or_data_dependent_shape():
-    """What a CUDA graph cannot hold, checked on the CPU (the GPU capture failed once; this says the cause is not
-    a host read or a data-dependent shape): rsl-rl's MLP actor on the trivial env."""
+    """What a CUDA graph cannot hold, checked on the CPU: rsl-rl's MLP actor on the trivial env. The GPU capture
+    failed on action sampling (torch.normal reads std.min() on the host inside its kernel), which this recorder
+    did not see until it learnt to refuse that op: with the old step (actor(obs, stochastic_output=True)) it
+    fails now."""
     names = _record_step(_algorithm(True, 0.01))
     assert any("fused_adam" in n for n in names) and any("addmm" in n for n in names)
 
