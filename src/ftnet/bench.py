@@ -163,7 +163,7 @@ GRAPH_PPO_PROBE_STAGES = ("full step", "without Adam's step", "without gradient 
 def _probe_stage(device: str, stage: int) -> dict:
     """Record GraphPPO's step with the first ``stage`` pieces of GRAPH_PPO_PROBE_STAGES[1:] replaced by no-ops
     (run in a fresh process: a failed CUDA graph capture leaves torch's default generator unusable)."""
-    import torch.distributions
+    from ftnet.models import SyncFreeGaussian
 
     if stage >= 1:
         torch.optim.Adam.step = lambda self, *a, **k: None
@@ -172,7 +172,7 @@ def _probe_stage(device: str, stage: int) -> dict:
     if stage >= 3:
         torch.Tensor.backward = lambda self, *a, **k: None
     if stage >= 4:
-        torch.distributions.Normal.sample = lambda self, *a, **k: self.loc.detach()
+        SyncFreeGaussian.sample = lambda self: self._distribution.loc.detach()
     alg = ppo_on_fixed_rollout(True, device, 1024)
     alg._begin_update()  # what GraphPPO.update does before it records
     try:
@@ -281,14 +281,13 @@ def compare_captured_step(task_name: str, device: str, num_envs: int = 1024, ste
     states = None
     for step in range(steps):
         a = 0.5 * torch.randn(num_envs, 12, device=device, generator=g)
-        if step == 1:  # every state attribute exists after one step (the recorded env records at this one)
-            states = [PersistentState(e.state_objects()) for e in envs[:2]]
+        if step == 1:  # every state attribute exists after one step; the recorded env's are its graph's buffers
+            states = [PersistentState(e.state_objects()) for e in envs[:2]] + [envs[2]._step_graph.state]
         if states:
             states[0].restore()  # the eager env rebinds its attributes: its current values into the buffers first
             common = states[0].snapshot()
-            states[1].load(common)
-            # the recorded env's buffers: its graph's own state once made, else a fresh one
-            (envs[2]._step_graph.state if envs[2]._step_graph else PersistentState(envs[2].state_objects())).load(common)
+            for state in states[1:]:
+                state.load(common)
         eager, control, recorded = (e.step(a) for e in envs)
         for out in (control, recorded):
             kept &= ~(eager[2] | out[2])  # a world that reset drew new random numbers

@@ -141,7 +141,7 @@ class GraphPPO(PPO):
         and Adam. No host synchronisation, no Python branch on device values (safe to record as a graph)."""
         f, idx = self._flat, self._idx
         obs = {k: v.index_select(0, idx) for k, v in f["obs"].items()}
-        self._update_distribution(obs)
+        self.actor(obs, stochastic_output=True)  # sync-free sampling: ftnet.models.SyncFreeGaussian
         log_prob = self.actor.get_output_log_prob(f["actions"].index_select(0, idx))
         values = self.critic(obs)
         entropy = self.actor.output_entropy.mean()
@@ -169,17 +169,6 @@ class GraphPPO(PPO):
         nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
         self.optimizer.step()
         self._totals += torch.stack([value_loss, surrogate_loss, entropy]).detach()
-
-    def _update_distribution(self, obs) -> None:
-        """The actor's forward up to its output distribution (rsl-rl's ``actor(obs, stochastic_output=True)``)
-        without drawing the action the update never reads. ``Normal.sample`` is ``torch.normal(mean, std)``, whose
-        ATen kernel checks ``std >= 0`` by reading ``std.min()`` on the host: not allowed while a CUDA graph records
-        (found on an H200: "operation not permitted when stream is capturing" at ``normal.py sample``; invisible to
-        the CPU recorder, which sees only the top-level op). The same count of standard normals is drawn instead,
-        so the random stream stays rsl-rl's (``torch.normal`` is ``normal_(0, 1)`` scaled and shifted)."""
-        actor = self.actor
-        actor.distribution.update(actor.mlp(actor.get_latent(obs)))
-        torch.empty_like(actor.distribution.mean).normal_()
 
     def _capture(self) -> None:
         """Record ``_step`` as a CUDA graph: warm up on a side stream (three steps on the first mini-batches,
