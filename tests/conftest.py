@@ -41,15 +41,27 @@ def ft_task():
     return load_task("go1_ft")
 
 
-@pytest.fixture(scope="session")
-def ft_flat_env(ft_task):
-    """go1_ft's faults and randomisation on flat ground, 2 worlds, no observation noise."""
+def _ft_flat(task):
     from ftnet.env import Go1Env
 
     cfg = dataclasses.replace(
-        ft_task.env,
+        task.env,
         num_envs=2,
-        terrain=dataclasses.replace(ft_task.env.terrain, kind="flat"),
-        observations=dataclasses.replace(ft_task.env.observations, add_noise=False),
+        terrain=dataclasses.replace(task.env.terrain, kind="flat"),
+        observations=dataclasses.replace(task.env.observations, add_noise=False),
     )
     return Go1Env(cfg, "cpu")
+
+
+@pytest.fixture(scope="session")
+def ft_flat_env(ft_task):
+    """go1_ft's faults and randomisation on flat ground, 2 worlds, no observation noise."""
+    return _ft_flat(ft_task)
+
+
+@pytest.fixture(scope="session")
+def ft_flat_train_env(ft_task):
+    """Another ft_flat_env, for tests that roll out under ``torch.inference_mode`` as training does: the state
+    tensors that leaves behind are inference tensors, which tests stepping ft_flat_env outside that mode could not
+    update in place."""
+    return _ft_flat(ft_task)

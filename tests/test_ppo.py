@@ -85,13 +85,13 @@ def _record_step(alg) -> set[str]:
 def test_step_has_no_host_read_or_data_dependent_shape():
     """What a CUDA graph cannot hold, checked on the CPU: rsl-rl's MLP actor on the trivial env. The GPU capture
     failed on action sampling (torch.normal reads std.min() on the host inside its kernel), which this recorder
-    did not see until it learnt to refuse that op: with the old step (actor(obs, stochastic_output=True)) it
-    fails now."""
+    did not see until it learnt to refuse that op: with rsl-rl's GaussianDistribution instead of
+    ftnet.models.SyncFreeGaussian it fails now."""
     names = _record_step(_algorithm(True, 0.01))
     assert any("fused_adam" in n for n in names) and any("addmm" in n for n in names)
 
 
-def test_ftnet_step_has_no_host_read_or_data_dependent_shape(ft_flat_env, ft_task):
+def test_ftnet_step_has_no_host_read_or_data_dependent_shape(ft_flat_train_env, ft_task):
     """The same for the step training records: FTNetPPO with FT-Net's actor (E_theta(mu) and the policy) on a
     go1_ft rollout."""
     import dataclasses
@@ -99,7 +99,7 @@ def test_ftnet_step_has_no_host_read_or_data_dependent_shape(ft_flat_env, ft_tas
     from ftnet.runner import FTNetRunner
 
     train = dataclasses.replace(ft_task.train, cuda_graph_ppo=True)
-    runner = FTNetRunner(ft_flat_env, train.to_rsl_rl(), log_dir=None, device="cpu", task_name="go1_ft")
+    runner = FTNetRunner(ft_flat_train_env, train.to_rsl_rl(), log_dir=None, device="cpu", task_name="go1_ft")
     alg, seen = runner.alg, {}
     update = alg.update
 
@@ -149,7 +149,7 @@ def test_go1_ft_training_with_graph_ppo_matches_rsl_rl(tmp_path):
     assert steps and min(steps) == 2 * 20  # 20 mini-batch steps before the resume, 20 after
 
 
-def test_go1_ft_rollout_step_has_no_host_read(ft_flat_env, ft_task):
+def test_go1_ft_rollout_step_has_no_host_read(ft_flat_train_env, ft_task):
     """The issue's "no host synchronisation in the rollout loop", checked on the CPU: one rollout step of go1_ft
     training (FTNetPPO's act with rsl-rl's storage, the eager env.step with physics, faults, rewards and a
     time-out reset, the transition stored, the device logger) under the recorder that refuses host reads and
@@ -157,7 +157,7 @@ def test_go1_ft_rollout_step_has_no_host_read(ft_flat_env, ft_task):
     from ftnet.capture import _Recorder
     from ftnet.runner import FTNetRunner
 
-    env = ft_flat_env
+    env = ft_flat_train_env
     runner = FTNetRunner(env, ft_task.train.to_rsl_rl(), log_dir=None, device="cpu", task_name="go1_ft")
     alg = runner.alg
     alg.train_mode()
