@@ -11,7 +11,8 @@
 #                against the eager code and timed beside it; the options that pass their checks and pay go into
 #                $RUNS/train_flags, which later train jobs on this machine add to TRAIN_ARGS (scripts/train_flags.py)
 #   train:TASK   NUM_ENVS worlds (default 8192), seed SEED (default 1; other seeds get runs named gpu_s<SEED>), towards ITERS iterations (default 1000), TRAIN_S seconds,
-#                TRAIN_ARGS passed on to train.py (e.g. --cuda_graph_ppo), TRAIN_ARGS_<TASK> to that task's only
+#                TRAIN_ARGS passed on to train.py (e.g. --cuda_graph_ppo), TRAIN_ARGS_<TASK> to that task's only;
+#                ITERS_<TASK> and NUM_ENVS_<TASK> override ITERS and NUM_ENVS for that task (e.g. in a trainpar)
 #                (FT-Net tasks end with their adaptor phase, AdaptorCfg.after_iterations; a chunk cut short inside
 #                that phase counts as done here: finish it with adapt:TASK, FROM= that run's directory)
 #   trainpar:A,B,..  train:A, train:B, ... at the same time on the one GPU (each run is bound by the host launching
@@ -53,18 +54,19 @@ for job in "$@"; do
     ;;
   train:*)
     task=${job#train:}
+    v="ITERS_$task"; iters=${!v:-$ITERS}; v="NUM_ENVS_$task"; envs=${!v:-$NUM_ENVS}  # per-task overrides
     ckpt=$(last_checkpoint "$task")
     if [ -z "$ckpt" ]; then
-      args=(--max_iterations "$ITERS" --run_name "$RUN_NAME")
+      args=(--max_iterations "$iters" --run_name "$RUN_NAME")
     else
       it=$(basename "$ckpt" .pt); it=${it#model_}
-      remaining=$((ITERS - it - 1))
-      [ "$remaining" -le 0 ] && { echo "$task: $ITERS iterations done"; continue; }
+      remaining=$((iters - it - 1))
+      [ "$remaining" -le 0 ] && { echo "$task: $iters iterations done"; continue; }
       args=(--resume --load_run "$(dirname "$ckpt")" --checkpoint "$it" --max_iterations "$remaining" --run_name "$RUN_NAME")
     fi
     extra="TRAIN_ARGS_$task"  # per-task arguments, e.g. TRAIN_ARGS_go1_ft_noheur="--adaptor_iterations 0"
     rc=0
-    timeout --preserve-status -k 60 "$TRAIN_S" python3 train.py --task "$task" --num_envs "$NUM_ENVS" --seed "$SEED" --logdir "$RUNS" \
+    timeout --preserve-status -k 60 "$TRAIN_S" python3 train.py --task "$task" --num_envs "$envs" --seed "$SEED" --logdir "$RUNS" \
       --save_interval 25 ${TRAIN_ARGS:-$(cat "$RUNS/train_flags" 2>/dev/null || true)} ${!extra:-} "${args[@]}" >> "$OUT/train_$task.log" 2>&1 || rc=$?
     # a SIGTERM that lands while a finished run is exiting still leaves its summary.json: that is a success
     run=$({ ls -td "$RUNS/$task"/*_"$RUN_NAME" 2>/dev/null || true; } | head -1)

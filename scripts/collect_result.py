@@ -51,11 +51,19 @@ def join_chunks(run_dirs: list[Path]) -> tuple[dict, dict[str, list[list[float]]
     return summary, {t: [[s, v] for s, v in sorted(pts.items())] for t, pts in curve.items()}
 
 
+def dumps(out: dict) -> str:
+    """``out`` as indented JSON, except that each learning-curve tag takes one line (a third of the size)."""
+    head = json.dumps({k: v for k, v in out.items() if k != "learning_curve"}, indent=1)
+    tags = ",\n".join(f"  {json.dumps(t)}: {json.dumps(pts, separators=(',', ':'))}"
+                      for t, pts in out["learning_curve"].items())
+    return head[:-2] + ',\n "learning_curve": {\n' + tags + "\n }\n}"
+
+
 def main(run_dir: str, play_json: str, out_json: str) -> None:
     summary, curve = join_chunks([Path(r) for r in run_dir.split(",")])
     play = json.loads(Path(play_json).read_text())["summary"] if play_json != "-" else None
     out = {**summary, "play": play, "final_20_iterations": final_means(curve), "learning_curve": curve}
-    Path(out_json).write_text(json.dumps(out, indent=1))
+    Path(out_json).write_text(dumps(out))
     print(json.dumps({k: v for k, v in out.items() if k != "learning_curve"}, indent=1))
 
 

@@ -5,9 +5,10 @@ correct and faster, printed on one line for ``docs/gpu_go1_ft.sh``:
   (relative difference below 1 %) and its training rows beat rsl-rl's own update; with
   ``--cuda_graph_capture_mode M`` when that held only in the capture mode M the benchmark's probe found;
 * ``--capture_env_step`` when the recorded env step was recorded, agrees with the eager one over its check (on the
-  worlds that did not reset: relative reward difference below 1e-3, or within twice the difference of two eager
-  envs at every step; no done flag differing), draws new random numbers at every replay, and every row's
-  replayed step is faster than the eager one.
+  worlds that did not reset: relative reward difference below 1e-3, or, where two eager envs differ too, at
+  every step no more differing worlds than twice the control's plus 1 % of the worlds compared; no done flag
+  differing), draws new random numbers at every replay, and every row's replayed step is faster than the eager
+  one.
 
     python scripts/train_flags.py bench_graph.json
 """
@@ -21,14 +22,21 @@ import sys
 def _agrees(check: dict) -> bool:
     """The recorded env step agrees with the eager one: no done flag differs, and the relative reward difference
     is below 1e-3, or, where two eager envs differ too (the GPU's physics is not bit-reproducible), the recorded
-    env's differences stay within twice the control's at every step (``per_step``), observations and rewards."""
+    env differs from the eager one in hardly more worlds than the control does, at every step (``per_step``:
+    at most twice the control's count plus 1 % of the worlds compared). A recording bug touches every world; a
+    contact flipped by the physics' atomics touches one, but moves an observation by its full range, so the
+    largest differences are compared (within twice the control's) only by a check that predates the counts."""
     if check["max_done_mismatch"] != 0:
         return False
     if check["max_rel_reward_diff"] < 1e-3:
         return True
     steps = check.get("per_step")
-    return bool(steps) and all(
-        r <= 2.0 * c + 1e-5 for key in ("obs", "reward") for r, c in zip(steps[key], steps["control_" + key]))
+    if not steps:
+        return False
+    if "worlds" in steps:
+        slack = 0.01 * check.get("worlds_compared", 0)
+        return all(r <= 2 * c + slack for r, c in zip(steps["worlds"], steps["control_worlds"]))
+    return all(r <= 2.0 * c + 1e-5 for key in ("obs", "reward") for r, c in zip(steps[key], steps["control_" + key]))
 
 
 def train_flags(bench: dict) -> list[str]:

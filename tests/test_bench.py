@@ -55,6 +55,13 @@ def test_train_flags_take_only_what_passed_and_paid():
     # a recording bug: differences from the first step on, where the eager pair agrees
     buggy = {**noisy, "per_step": {**noisy["per_step"], "obs": [0.5, 0.6, 2.0]}}
     assert mod.train_flags({**good, "captured_step_vs_eager": {"go1_ft": buggy}}) == ["--cuda_graph_ppo"]
+    # with per-world counts (1000 worlds compared, slack 10): a few flipped contacts pass whatever the largest
+    # difference; a bug that touches most worlds fails where the control differs in few
+    counted = {**noisy, "per_step": {**buggy["per_step"], "worlds": [0, 3, 25], "control_worlds": [0, 2, 9]}}
+    assert mod.train_flags({**good, "captured_step_vs_eager": {"go1_ft": counted}}) == ["--cuda_graph_ppo",
+                                                                                       "--capture_env_step"]
+    stale = {**counted, "per_step": {**counted["per_step"], "worlds": [0, 3, 29]}}  # 29 > 2 * 9 + 10
+    assert mod.train_flags({**good, "captured_step_vs_eager": {"go1_ft": stale}}) == ["--cuda_graph_ppo"]
     assert mod.train_flags({"rows": []}) == []
 
 
@@ -64,5 +71,6 @@ def test_recorded_step_check_on_the_cpu_finds_no_difference():
     r = bench.compare_captured_step("go1_ft", "cpu", num_envs=4, steps=3)
     assert r["recorded"] and r["worlds_compared"] > 0 and r["max_done_mismatch"] == 0
     assert r["per_step"]["obs"] == r["per_step"]["control_obs"] == [0.0, 0.0, 0.0]
+    assert r["per_step"]["worlds"] == r["per_step"]["control_worlds"] == [0, 0, 0]
     assert r["max_rel_reward_diff"] == r["control_max_rel_reward_diff"] == 0.0
     assert r["rng"]["replays_distinct"] and r["rng"]["matches_eager"]

@@ -196,10 +196,12 @@ def test_policy_only_checkpoint_acts_like_the_full_one(ft_run, ft_flat_env, ft_t
     slim = policy_checkpoint(full, tmp_path / "slim" / "model_1.pt")
     assert "optimizer_state_dict" not in torch.load(slim, weights_only=False)
     assert slim.stat().st_size < 0.6 * full.stat().st_size
+    actor_only = policy_checkpoint(full, tmp_path / "actor" / "model_1.pt", critic=False)
+    assert "critic_state_dict" not in torch.load(actor_only, weights_only=False)
     obs = ft_flat_env.get_observations()
     with torch.inference_mode():
-        actions = [load_policy(ft_flat_env, ft_task, path, "cpu")[1](obs) for path in (full, slim)]
-    assert torch.equal(actions[0], actions[1])
+        actions = [load_policy(ft_flat_env, ft_task, path, "cpu")[1](obs) for path in (full, slim, actor_only)]
+    assert torch.equal(actions[0], actions[1]) and torch.equal(actions[0], actions[2])
     # an adaptor-only phase starts from it (fresh adaptor optimiser)
     d = train.main(["--task", "go1_ft", "--num_envs", "4", "--device", "cpu", "--logdir", str(tmp_path),
                     "--resume", "--load_run", str(slim.parent), "--adaptor_only", "1", "--run_name", "slim"])

@@ -47,3 +47,44 @@ def test_learning_curve_png_has_a_panel_per_tag(tmp_path):
     path = learning_curve_plot({"a": curve, "b": curve}, ["Train/mean_reward", "Loss/adaptor"], tmp_path / "c.png")
     w, h = Image.open(path).size
     assert w == int(2 * 3.6 * 110) and h == int(3 * 110)
+
+
+def test_plot_curves_puts_runs_on_samples_and_leaves_the_resume_restart_out(tmp_path):
+    """scripts/plot_curves.py: x is env steps (iteration x worlds x 24), and the episode statistics of the
+    resume_gap iterations after a chunk boundary are left out (NaN), other tags kept."""
+    import importlib.util
+    import json
+    import math
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("plot_curves", Path(__file__).parents[1] / "scripts/plot_curves.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    # two chunks, iterations 0-3 and 4-9 (resumed at 4), 1000 worlds: 24,000 env steps per iteration
+    result = {"num_envs": 1000, "chunks": [{"iterations": 4, "last_iteration": 3}, {"iterations": 6, "last_iteration": 9}],
+              "learning_curve": {"Train/mean_reward": [[i, float(i)] for i in range(10)],
+                                 "Loss/value": [[i, 1.0] for i in range(10)]}}
+    assert mod.resume_starts(result) == [4]
+    reward = mod.curve_by_samples(result, "Train/mean_reward", resume_gap=3)
+    assert [x for x, _ in reward] == [0.024 * i for i in range(10)]
+    assert [i for i, (_, v) in enumerate(reward) if math.isnan(v)] == [4, 5, 6]
+    assert [v for _, v in mod.curve_by_samples(result, "Loss/value", resume_gap=3)] == [1.0] * 10
+    (tmp_path / "r.json").write_text(json.dumps(result))
+    out = mod.main([str(tmp_path / "c.png"), f"a={tmp_path / 'r.json'}", "--tags", "Train/mean_reward"])
+    assert Image.open(out).size[0] > 100
+
+
+def test_collect_result_writes_json_that_reads_back_the_same():
+    """scripts/collect_result.py's compact layout (one line per learning-curve tag) is still plain JSON."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("collect_result", Path(__file__).parents[1] / "scripts/collect_result.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = {"task": "go1_ft", "chunks": [{"run": "a", "iterations": 2}], "play": None,
+           "learning_curve": {"Train/mean_reward": [[0, 1.5], [1, 2.25]], "Loss/value": [[0, -0.5]]}}
+    text = mod.dumps(out)
+    assert json.loads(text) == out
+    assert len(text.splitlines()) < 20 and '"Train/mean_reward": [[0,1.5],[1,2.25]]' in text

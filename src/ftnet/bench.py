@@ -247,16 +247,24 @@ def _bench_training(env, task, task_name: str, device: str, iterations: int, cud
             "train_adaptor_s_per_iter": spent["adaptor"] / iterations}
 
 
+DIFF_TOL = 1e-3
+"""compare_captured_step: a world differs where an observation moves by more than this, or its reward by more than
+this fraction of the largest reward."""
+
+
 def compare_captured_step(task_name: str, device: str, num_envs: int = 1024, steps: int = 10) -> dict:
     """Three envs of the task from the same seed, two eager and one replaying its recorded step
     (``SimCfg.capture_env_step``), driven by the same random actions for ``steps`` steps, without observation
     noise and with fixed commands, so that random draws touch only worlds that reset. From the second step on,
     each step starts all three from the first env's state (every state tensor and the simulator's arrays,
     ``Go1Env.state_objects``), so differences cannot build up over steps. Per step, over the worlds that reset in
-    none of them: the largest observation difference and relative reward difference of the recorded env against
-    eager, and of the second eager env against the first (the control: on the GPU one physics step need not be
-    bit-reproducible, its contact sums use atomics); worlds whose done flags differ. All exactly 0 on the CPU
-    (tests/test_capture.py). A recording bug shows as recorded differences above the control's."""
+    none of them: the largest observation difference and relative reward difference (to the largest reward) of the
+    recorded env against eager, the number of worlds where either exceeds DIFF_TOL, and the same for the second
+    eager env against the first (the control: on the GPU one physics step need not be bit-reproducible, its
+    contact sums use atomics, and a contact at its threshold can flip); worlds whose done flags differ. All exactly
+    0 on the CPU (tests/test_bench.py). A recording bug shows as more differing worlds than the control's: a stale
+    or misbound buffer touches every world, a flipped contact one world; the largest difference alone cannot tell
+    the two apart, since one flipped contact moves an observation by up to its full range."""
     from ftnet.capture import PersistentState
     from ftnet.env import Go1Env
     from ftnet.registry import load_task
@@ -269,14 +277,16 @@ def compare_captured_step(task_name: str, device: str, num_envs: int = 1024, ste
     for e in envs:
         e.set_commands((0.35, 0.0, 0.0))
     g = torch.Generator(device=device).manual_seed(3)
-    per_step = {"obs": [], "reward": [], "control_obs": [], "control_reward": []}
+    per_step = {k: [] for k in ("obs", "reward", "worlds", "control_obs", "control_reward", "control_worlds")}
     done_diff = 0
     kept = torch.ones(num_envs, dtype=torch.bool, device=device)
 
     def diffs(a, b, w):
         (oa, ra, _, _), (ob, rb, _, _) = a, b
-        obs = max(float(((oa[k] - ob[k]).flatten(1) * w.unsqueeze(1)).abs().max()) for k in oa.keys())
-        return obs, float(((ra - rb) * w).abs().max() / ra.abs().max().clamp(min=1e-6))
+        d_obs = torch.stack([(oa[k] - ob[k]).flatten(1).abs().amax(1) for k in oa.keys()]).amax(0) * w
+        d_rew = (ra - rb).abs() * w / ra.abs().max().clamp(min=1e-6)
+        worlds = int(((d_obs > DIFF_TOL) | (d_rew > DIFF_TOL)).sum())
+        return float(d_obs.max()), float(d_rew.max()), worlds
 
     states = None
     for step in range(steps):
@@ -293,9 +303,10 @@ def compare_captured_step(task_name: str, device: str, num_envs: int = 1024, ste
             kept &= ~(eager[2] | out[2])  # a world that reset drew new random numbers
             done_diff = max(done_diff, int((eager[2] != out[2]).sum()))
         for prefix, out in (("", recorded), ("control_", control)):
-            obs, rew = diffs(eager, out, kept)
+            obs, rew, worlds = diffs(eager, out, kept)
             per_step[prefix + "obs"].append(obs)
             per_step[prefix + "reward"].append(rew)
+            per_step[prefix + "worlds"].append(worlds)
     recorded = envs[2]._step_graph is not None and envs[2]._step_graph.recorded
     del envs
     gc.collect()

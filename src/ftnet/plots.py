@@ -99,8 +99,9 @@ def gait_plot(records: list[dict], path: str | Path, title: str = "") -> Path:
 
 
 def learning_curve_plot(curves: dict[str, dict[str, list[list[float]]]], tags: list[str], path: str | Path,
-                        title: str = "") -> Path:
-    """One panel per tag, one line per run: ``curves`` maps a run label to its learning curve."""
+                        title: str = "", xlabel: str = "iteration") -> Path:
+    """One panel per tag, one line per run: ``curves`` maps a run label to its learning curve ([x, value] pairs;
+    a NaN value leaves a gap)."""
     plt = _pyplot()
     fig, axes = plt.subplots(1, len(tags), figsize=(3.6 * len(tags), 3), squeeze=False)
     for ax, tag in zip(axes[0], tags):
@@ -108,7 +109,8 @@ def learning_curve_plot(curves: dict[str, dict[str, list[list[float]]]], tags: l
             pts = curve.get(tag, [])
             ax.plot([p[0] for p in pts], [p[1] for p in pts], lw=1, label=label)
         ax.set_title(tag, fontsize=9)
-        ax.set_xlabel("iteration")
+        ax.set_xlabel(xlabel)
+        ax.grid(alpha=0.3)
     axes[0][0].legend(fontsize=8)
     if title:
         fig.suptitle(title, fontsize=10)

@@ -234,7 +234,7 @@ class FTNetRunner(OnPolicyRunner):
         if self.task_name and loaded.get("task") and loaded["task"] != self.task_name:
             raise CheckpointError(f"{path} was trained on task {loaded['task']!r}, not {self.task_name!r}")
         if load_cfg is None and "optimizer_state_dict" not in loaded:  # a policy-only checkpoint (POLICY_KEYS)
-            load_cfg = {"actor": True, "critic": True, "optimizer": False, "iteration": True}
+            load_cfg = {"actor": True, "critic": "critic_state_dict" in loaded, "optimizer": False, "iteration": True}
         try:
             if self.alg.load(loaded, load_cfg, strict):
                 self.current_learning_iteration = loaded["iter"]
@@ -338,13 +338,15 @@ POLICY_KEYS = ("actor_state_dict", "critic_state_dict", "iter", "ftnet_iteration
 """What a policy-only checkpoint keeps (:func:`policy_checkpoint`): a third of a full one, without the optimisers."""
 
 
-def policy_checkpoint(src: str | Path, dst: str | Path) -> Path:
+def policy_checkpoint(src: str | Path, dst: str | Path, critic: bool = True) -> Path:
     """Write the checkpoint ``src`` without its optimiser states: enough for play, evaluation, export and an
-    adaptor-only phase, not for resuming PPO with its Adam moments."""
+    adaptor-only phase, not for resuming PPO with its Adam moments. ``critic=False`` also leaves out the critic
+    (the larger network): an actor-only checkpoint, for play, evaluation and export only."""
     loaded = torch.load(src, weights_only=False, map_location="cpu")
     dst = Path(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)
-    torch.save({k: loaded[k] for k in POLICY_KEYS if k in loaded}, dst)
+    keys = [k for k in POLICY_KEYS if critic or k != "critic_state_dict"]
+    torch.save({k: loaded[k] for k in keys if k in loaded}, dst)
     return dst
 
 
