@@ -234,3 +234,23 @@ def test_sync_free_gaussian_draws_torch_normals_actions_bit_for_bit():
     g.update(mean)
     with pytest.raises(RuntimeError, match="std.min"), _Recorder():
         g.sample()
+
+
+def test_latent_shift_is_zero_for_an_encoder_blind_to_mu(ft_run, tmp_path):
+    """scripts/latent_shift.py: an E_theta whose first layer ignores mu (zero weights) maps every fault to the
+    healthy latent (all shifts 0); the checkpoint's own E_theta sees each of the 16 scripted faults (> 0)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("latent_shift", Path(__file__).parents[1] / "scripts/latent_shift.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    seen = mod.latent_shifts("go1_ft", str(ft_run / "model_1.pt"))
+    assert len(seen["shift"]) == 16 and min(seen["shift"].values()) > 0
+    ckpt = torch.load(ft_run / "model_1.pt", weights_only=False)
+    first = min((k for k in ckpt["actor_state_dict"] if k.startswith("encoder.") and k.endswith("weight")),
+                key=lambda k: [int(p) if p.isdigit() else 0 for p in k.split(".")])
+    ckpt["actor_state_dict"][first] = torch.zeros_like(ckpt["actor_state_dict"][first])
+    torch.save(ckpt, tmp_path / "model_1.pt")
+    blind = mod.latent_shifts("go1_ft", str(tmp_path / "model_1.pt"))
+    assert max(blind["shift"].values()) == 0.0
