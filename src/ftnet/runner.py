@@ -235,6 +235,8 @@ class FTNetRunner(OnPolicyRunner):
             raise CheckpointError(f"{path} was trained on task {loaded['task']!r}, not {self.task_name!r}")
         if load_cfg is None and "optimizer_state_dict" not in loaded:  # a policy-only checkpoint (POLICY_KEYS)
             load_cfg = {"actor": True, "critic": "critic_state_dict" in loaded, "optimizer": False, "iteration": True}
+            if not load_cfg["critic"]:
+                print(f"[ftnet] {path} is actor-only: the critic keeps its fresh initialisation", flush=True)
         try:
             if self.alg.load(loaded, load_cfg, strict):
                 self.current_learning_iteration = loaded["iter"]
