@@ -4,7 +4,7 @@
     python scripts/plot_curves.py OUT.png NAME=RESULT_JSON [NAME=RESULT_JSON ...] [--tags TAG ...]
 
 One panel per tag (default: mean episode reward, mean episode length, the linear-velocity tracking term), x in
-env steps (iteration x num_envs x steps per env, 24), so trainings with different world counts line up by
+env steps (iteration x num_envs x the task's steps per env and iteration), so trainings with different world counts line up by
 samples. A resumed chunk restarts the episode statistics (each world's last finished episode, on the device; the
 first episodes to end after the restart are the falls, the 24 s time-outs end only 50 iterations later), so the
 episode curves leave a gap of ``--resume_gap`` iterations (default 100) after each chunk boundary rather than draw
@@ -18,8 +18,8 @@ import json
 from pathlib import Path
 
 from ftnet.plots import learning_curve_plot
+from ftnet.registry import load_task
 
-STEPS_PER_ENV = 24
 DEFAULT_TAGS = ("Train/mean_reward", "Train/mean_episode_length", "Episode_Reward/tracking_lin_vel")
 
 
@@ -31,7 +31,7 @@ def resume_starts(result: dict) -> list[int]:
 def curve_by_samples(result: dict, tag: str, resume_gap: int = 100) -> list[list[float]]:
     """[env steps in millions, value] of ``tag``; episode statistics in the ``resume_gap`` iterations after a
     resume become NaN (a gap in the line)."""
-    per_iteration = result["num_envs"] * STEPS_PER_ENV / 1e6
+    per_iteration = result["num_envs"] * load_task(result["task"]).train.num_steps_per_env / 1e6
     starts = resume_starts(result) if tag.startswith(("Train/", "Episode_")) else []
     return [[it * per_iteration, float("nan") if any(s <= it < s + resume_gap for s in starts) else v]
             for it, v in result["learning_curve"].get(tag, [])]

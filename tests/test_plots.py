@@ -60,8 +60,8 @@ def test_plot_curves_puts_runs_on_samples_and_leaves_the_resume_restart_out(tmp_
     spec = importlib.util.spec_from_file_location("plot_curves", Path(__file__).parents[1] / "scripts/plot_curves.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    # two chunks, iterations 0-3 and 4-9 (resumed at 4), 1000 worlds: 24,000 env steps per iteration
-    result = {"num_envs": 1000, "chunks": [{"iterations": 4, "last_iteration": 3}, {"iterations": 6, "last_iteration": 9}],
+    # two chunks, iterations 0-3 and 4-9 (resumed at 4), 1000 worlds x go1_ft's 24 steps: 24,000 per iteration
+    result = {"task": "go1_ft", "num_envs": 1000, "chunks": [{"iterations": 4, "last_iteration": 3}, {"iterations": 6, "last_iteration": 9}],
               "learning_curve": {"Train/mean_reward": [[i, float(i)] for i in range(10)],
                                  "Loss/value": [[i, 1.0] for i in range(10)]}}
     assert mod.resume_starts(result) == [4]
