@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -23,6 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / "src"))
 from ftnet import cli  # noqa: E402
 from ftnet import go1  # noqa: E402
 from ftnet.faults import parse_fault_spec  # noqa: E402
+from ftnet.math import quat_yaw  # noqa: E402
 
 
 def parse_cmd(text: str) -> tuple[float, float, float]:
@@ -42,6 +44,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--cmd", default=None, help="fixed velocity command vx,vy,wz (default: the task's random ones)")
     p.add_argument("--json", default=None, help="write world 0's trajectory to this JSON file")
     p.add_argument("--video", default=None, help="render world 0 to this MP4 file")
+    p.add_argument("--camera", choices=("track", "side"), default="track",
+                   help="--video's view: the model's 'track' camera (fixed in the world, following the trunk) or "
+                        "'side' (from the robot's right, turning with its heading: all four legs in view)")
     p.add_argument("--settle_s", type=float, default=2.0, help="seconds excluded from the tracking error at the start")
     p.add_argument("--latent", choices=("adaptor", "encoder"), default="adaptor",
                    help="FT-Net policies: the latent from the adaptor E_phi (deployable, default) or E_theta")
@@ -72,6 +77,26 @@ def _open_video(path: str, mjm, fps: float):
         )
     writer = imageio.get_writer(path, fps=fps, macro_block_size=1)
     return renderer, writer
+
+
+def _side_camera(mjm):
+    """A camera tracking the trunk from 1.3 m, 10 degrees above; its azimuth follows the heading (``_render``)."""
+    import mujoco
+
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    cam.trackbodyid = mjm.body("trunk").id
+    cam.distance, cam.elevation = 1.3, -10.0
+    return cam
+
+
+def _render(video, env, camera) -> None:
+    """World 0's frame into the video: the model's 'track' camera, or a side camera at the robot's right."""
+    renderer, writer = video
+    if camera != "track":
+        camera.azimuth = math.degrees(float(quat_yaw(env.base_quat[:1])[0])) + 90.0  # look along the robot's +y
+    renderer.update_scene(env.sim.world_data(0), camera=camera)
+    writer.append_data(renderer.render())
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -123,6 +148,7 @@ def main(argv: list[str] | None = None) -> dict:
         env.set_faults([])  # play without --fault on a fault task: healthy robot
 
     video = _open_video(args.video, env.mjm, 1.0 / env.dt) if args.video else None
+    camera = _side_camera(env.mjm) if video is not None and args.camera == "side" else "track"
     records = []
     obs = env.get_observations()
     with torch.inference_mode():
@@ -151,9 +177,7 @@ def main(argv: list[str] | None = None) -> dict:
             }
             records.append(rec)
             if video is not None:
-                renderer, writer = video
-                renderer.update_scene(env.sim.world_data(0), camera="track")
-                writer.append_data(renderer.render())
+                _render(video, env, camera)
     if video is not None:
         video[1].close()
         print(f"[ftnet] video written to {args.video}")

@@ -182,3 +182,26 @@ def test_play_summary_stops_at_the_fall():
     healthy = play.summarize([dict(r, terminated=False) for r in recs], settle_s=1.0)
     assert not healthy["fell"] and healthy["terminated_at_s"] is None and "mean_vx_after_fault" not in healthy
     assert healthy["mean_vx"] == pytest.approx((0.2 + 5 * 0.4 + 2 * 1.0) / 8)
+
+
+def test_side_camera_looks_at_the_robots_right_side():
+    """play.py --camera side: the tracking camera's azimuth is the heading + 90 degrees (MuJoCo's azimuth is the
+    direction the camera looks along), so a robot yawed 30 degrees is filmed at azimuth 120, from its right."""
+    import math
+    from types import SimpleNamespace
+
+    import mujoco
+
+    from ftnet.math import yaw_quat
+
+    mjm = mujoco.MjModel.from_xml_path(str(Path(__file__).parents[1] / "robots/go1/go1.xml"))
+    cam = play._side_camera(mjm)
+    assert cam.type == mujoco.mjtCamera.mjCAMERA_TRACKING and cam.trackbodyid == mjm.body("trunk").id
+    seen = {}
+    renderer = SimpleNamespace(update_scene=lambda data, camera: seen.update(azimuth=camera.azimuth, data=data),
+                               render=lambda: "frame")
+    writer = SimpleNamespace(append_data=lambda frame: seen.update(frame=frame))
+    env = SimpleNamespace(base_quat=yaw_quat(torch.tensor([math.radians(30.0), 0.0])),
+                          sim=SimpleNamespace(world_data=lambda i: f"world {i}"))
+    play._render((renderer, writer), env, cam)
+    assert seen["azimuth"] == pytest.approx(120.0, abs=1e-4) and seen["data"] == "world 0" and seen["frame"] == "frame"
