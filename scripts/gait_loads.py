@@ -5,10 +5,11 @@
 
 The evaluation env of ``ftnet.evaluation`` (nominal robot, flat ground, no noise, no faults), ``--worlds`` robots
 from the standing pose; the first 100 policy steps (2 s) are skipped. Duty factor: the share of steps a foot's
-touch sensor is above the contact threshold; load: its mean normal force (N). Also the reward rate of each term
-of the env's reward (w_i r_i per second, Table I's weights), so that two gaits can be scored by one reward:
-``--env_task go1_ft`` runs e.g. a go1_flat policy (it reads only o_t) in go1_ft's env. Prints one line and, with
-``--json``, writes the figures per leg (FR, FL, RR, RL) and per term.
+touch sensor is above the contact threshold; load: its mean normal force (N); height: the mean height of its
+sphere's lowest point above the ground (m). Also the reward rate of each term of the env's reward (w_i r_i per
+second, Table I's weights), so that two gaits can be scored by one reward: ``--env_task go1_ft`` runs e.g. a
+go1_flat policy (it reads only o_t) in go1_ft's env. Prints one line and, with ``--json``, writes the figures per
+leg (FR, FL, RR, RL) and per term.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ def main(argv: list[str] | None = None) -> dict:
     rm = env.reward_manager
     contact = torch.zeros(4, device=env.device)
     force = torch.zeros(4, device=env.device)
+    foot_z = torch.zeros(4, device=env.device)
     vx = torch.zeros((), device=env.device)
     n = 0
     with torch.inference_mode():
@@ -57,16 +59,19 @@ def main(argv: list[str] | None = None) -> dict:
             if k >= 100:
                 contact += env.foot_contact.float().mean(0)
                 force += env.foot_force.mean(0)
+                foot_z += env.foot_pos[:, :, 2].mean(0)
                 vx += env.base_lin_vel[:, 0].mean()
                 n += 1
     out = {"task": args.task, "checkpoint": args.checkpoint, "latent": args.latent, "cmd": cmd,
            "worlds": args.worlds, "steps": args.steps, "mean_vx": float(vx / n),
            "duty_factor": dict(zip(go1.LEGS, (contact / n).tolist())),
            "mean_normal_force_n": dict(zip(go1.LEGS, (force / n).tolist())),
+           "mean_foot_height_m": dict(zip(go1.LEGS, (foot_z / n).tolist())),
            "env_task": args.env_task or args.task,
            "reward_per_s": dict(zip(rm.names, (rm.episode_sums.mean(0) / (n * env.dt)).tolist()))}
     out["reward_per_s"]["total"] = sum(out["reward_per_s"].values())
-    print(json.dumps({k: out[k] for k in ("checkpoint", "mean_vx", "duty_factor", "mean_normal_force_n")}))
+    print(json.dumps({k: out[k] for k in ("checkpoint", "mean_vx", "duty_factor", "mean_normal_force_n",
+                                          "mean_foot_height_m")}))
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=1)
