@@ -25,7 +25,7 @@ import numpy as np
 import torch
 
 from ftnet import cli, go1
-from ftnet.evaluation import CALVES, EvalCfg, per_leg, rate_with_interval
+from ftnet.evaluation import CALVES, EvalCfg, fault_tolerant, per_leg, rate_with_interval
 from ftnet.faults import FaultCfg, FaultSpec, parse_fault_spec
 from ftnet.math import quat_rotate_inverse, quat_yaw
 from ftnet.observations import compose_policy_obs
@@ -164,15 +164,16 @@ def main(argv: list[str] | None = None) -> dict:
     out: dict = {"task": task.name, "export": str(args.export), "adaptor_every": args.adaptor_every}
     if args.trials > 0:
         cfg = EvalCfg()
-        ssr, ftl = [], []
+        ssr, walk = [], []
         for i in range(args.trials):
             spec = [FaultSpec(CALVES[i % 4], 0.0, cfg.onset_s)]
             rec = runner.run(cfg.onset_s + cfg.recovery_s + cfg.hold_s, (0.0, 0.0, 0.0), spec)
             ssr.append(trial_outcome(rec, cfg, cfg.hold_s)[0])
             rec = runner.run(cfg.onset_s + cfg.recovery_s + cfg.walk_s, (cfg.speed, 0.0, 0.0), spec)
-            ok, speed = trial_outcome(rec, cfg, cfg.walk_s)
-            ftl.append(ok and speed >= cfg.speed_share * cfg.speed)
-        ssr, ftl = torch.tensor(ssr, dtype=torch.bool), torch.tensor(ftl, dtype=torch.bool)
+            walk.append(trial_outcome(rec, cfg, cfg.walk_s))
+        ssr = torch.tensor(ssr, dtype=torch.bool)
+        ftl = fault_tolerant({"recovered": torch.tensor([ok for ok, _ in walk], dtype=torch.bool),
+                              "mean_speed": torch.tensor([speed for _, speed in walk])}, cfg)
         (ssr_rate, ssr_ci), (ftl_rate, ftl_ci) = rate_with_interval(ssr), rate_with_interval(ftl)
         out.update(SsR=ssr_rate, SsR_ci95=ssr_ci, FTL=ftl_rate, FTL_ci95=ftl_ci, trials=args.trials)
         out["per_leg"] = {"SsR": per_leg(ssr), "FTL": per_leg(ftl)}
