@@ -18,6 +18,8 @@
 #   trainpar:A,B,..  train:A, train:B, ... at the same time on the one GPU (each run is bound by the host launching
 #                kernels, so several share a card well); packs each task's latest run (last checkpoint, logs) into
 #                $OUT/run_TASK.tar.gz so a lost machine loses nothing
+#   restore:FILE unpack a run tarball that trainpar packed ($OUT/run_TASK_gpu.tar.gz, brought back and carried in again,
+#                e.g. .devpack/run_go1_ft_gcpo_gpu.tar.gz) into $RUNS, so that the next train:TASK resumes it
 #   adapt:TASK   the adaptor phase alone (ADAPT_ITERS, default 150) on the checkpoint run FROM (a directory), e.g.
 #                FROM=docs/results/go1_ft_h100_197M: what a full training's last 150 iterations do
 #   play:TASK    20 s at 0.35 m/s with FR_calf alpha = 0 at 10 s; TASK.json (summary, play, learning curve of all
@@ -90,6 +92,11 @@ for job in "$@"; do
         ${ckpt:+"${ckpt#$RUNS/}"}) || true
     done
     [ "$fail" -eq 0 ] || exit 1
+    ;;
+  restore:*)
+    file=${job#restore:}
+    mkdir -p "$RUNS" && tar -xzf "$file" -C "$RUNS"
+    echo "restored into $RUNS: $(tar -tzf "$file" | grep 'model_' | head -1)"
     ;;
   adapt:*)
     task=${job#adapt:}
