@@ -88,3 +88,38 @@ def test_collect_result_writes_json_that_reads_back_the_same():
     text = mod.dumps(out)
     assert json.loads(text) == out
     assert len(text.splitlines()) < 20 and '"Train/mean_reward": [[0,1.5],[1,2.25]]' in text
+
+
+def test_fault_contacts_counts_windows_by_hand_and_stops_at_the_fall():
+    """scripts/fault_contacts.py on a hand-made play record at 50 Hz (t = k / 50): FR_calf fails at 2 s, the episode
+    ends at 3.5 s. Before the onset FR, FL, RL touch at every step and RR never; in [2, 3) s FR is up and RR
+    touches at k = 120 and 121 (2 of 50 steps); from 3 s FR touches at even k (k = 150..174: 13 of 25 steps).
+    Records after the end (a new episode, all feet down) must not count."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("fault_contacts", Path(__file__).parents[1] / "scripts/fault_contacts.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    recs = []
+    for k in range(1, 201):
+        t = k / 50
+        if t >= 3.5:
+            c = [1, 1, 1, 1]
+        elif t < 2.0:
+            c = [1, 1, 0, 1]
+        elif t < 3.0:
+            c = [0, 1, int(k in (120, 121)), 1]
+        else:
+            c = [int(k % 2 == 0), 1, 0, 1]
+        recs.append({"t": t, "contacts": c})
+    play = {"summary": {"faults": ["FR_calf=0.0@2.0"], "terminated_at_s": 3.5}, "records": recs}
+    r = mod.contact_shares(play, [-2.0, 0.0, 1.0, 2.0, 5.0])
+    w = r["windows"]
+    assert [x["steps"] for x in w] == [99, 50, 25, 0]
+    assert w[0]["contact_share"] == {"FR": 1.0, "FL": 1.0, "RR": 0.0, "RL": 1.0}
+    assert w[1]["contact_share"] == {"FR": 0.0, "FL": 1.0, "RR": 0.04, "RL": 1.0}
+    assert w[2]["contact_share"]["FR"] == 13 / 25 and w[2]["contact_share"]["RR"] == 0.0
+    assert w[3]["contact_share"] is None
+    assert r["steps_after_onset"] == 75
+    assert r["contact_steps_after_onset"] == {"FR": 13, "FL": 75, "RR": 2, "RL": 75}
