@@ -130,3 +130,22 @@ def test_rates_carry_their_interval_into_the_table():
            "DynR_ci95": ci, "FTL": 50.0}  # FTL without an interval: an older result, printed as it was
     md = markdown_table({"ftnet": row}, "T")
     assert "| ftnet | 0.050 | 0.140 | 100.0 [94.3, 100.0] | 50.0 [38.1, 61.9] | 50.0 |" in md
+
+
+def test_table_groups_split_table2_from_the_heuristic_benchmark():
+    """The paper's two tables: Table II compares policy inputs under FT-Net's reward (ftnet, encnetparam, netparam,
+    drparam); the heuristic benchmark compares heuristic terms with FT-Net's policy (ftnet, none, gcpo, acdr).
+    go1_ft belongs to both; with a single heuristic variant there is one table."""
+    from ftnet.eval import HEURISTIC_BENCHMARK_TITLE, policy_architecture, table_groups
+    from ftnet.registry import load_task
+
+    names = {"ftnet": "go1_ft", "encnetparam": "go1_ft_encnetparam", "netparam": "go1_ft_netparam",
+             "drparam": "go1_ft_drparam", "none": "go1_ft_noheur", "gcpo": "go1_ft_gcpo", "acdr": "go1_ft_acdr"}
+    tasks = {n: load_task(t) for n, t in names.items()}
+    assert {n: policy_architecture(t) for n, t in tasks.items()} == {
+        "ftnet": "ftnet", "encnetparam": "encnetparam", "netparam": "netparam", "drparam": "drparam",
+        "none": "ftnet", "gcpo": "ftnet", "acdr": "ftnet"}
+    assert table_groups(tasks, "T") == [("T", ["ftnet", "encnetparam", "netparam", "drparam"]),
+                                        (HEURISTIC_BENCHMARK_TITLE, ["ftnet", "none", "gcpo", "acdr"])]
+    baselines = {n: tasks[n] for n in ("ftnet", "netparam", "drparam")}
+    assert table_groups(baselines, "T") == [("T", ["ftnet", "netparam", "drparam"])]

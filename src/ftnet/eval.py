@@ -6,7 +6,11 @@ Each ``--variant NAME=TASK[:RUN]`` is evaluated with the protocols of :mod:`ftne
 path under ``--logdir``, default the latest run of the task). Writes ``OUT.json``
 (``{"variants": {NAME: {"FD_0.3", "FD_0.1", "SsR", "DynR", "FTL", "per_leg", ...}}, "protocol": {...}}``, rates in
 percent; ``per_leg``: SsR, DynR and FTL by the leg whose calf failed)
-and ``OUT.md`` (a Markdown table). ``--quick`` shrinks every protocol (few trials, short horizons) for smoke tests.
+and ``OUT.md``. Given variants of both kinds, the Markdown holds two tables, as the paper reports them: Table II
+(the policy inputs compared under FT-Net's reward: every variant whose task uses the "ftnet" heuristic terms) and
+the heuristic benchmark of Sec. IV-E (the heuristic terms compared with FT-Net's E_theta / E_phi policy: every
+variant whose task trains that architecture), go1_ft in both; see :func:`table_groups`. ``--quick`` shrinks every
+protocol (few trials, short horizons) for smoke tests.
 """
 
 from __future__ import annotations
@@ -30,6 +34,31 @@ def parse_variant(text: str) -> tuple[str, str, str | None]:
     name, rest = text.split("=", 1)
     task, _, run = rest.partition(":")
     return name, task, run or None
+
+
+HEURISTIC_BENCHMARK_TITLE = "Heuristic benchmark (Sec. IV-E)"
+
+
+def policy_architecture(task) -> str:
+    """What the actor reads, in Table II's names: "ftnet" (E_theta, and E_phi regressed concurrently with PPO),
+    "encnetparam" (E_theta, E_phi only after PPO: two-phase RMA), "netparam" (mu itself beside o_t) or "drparam"
+    (o_t only)."""
+    train = task.train
+    if train.adaptor is not None:
+        return "ftnet" if train.adaptor.schedule == "concurrent" else "encnetparam"
+    return "netparam" if "privileged" in train.actor_obs_groups else "drparam"
+
+
+def table_groups(tasks: dict[str, object], title: str) -> list[tuple[str, list[str]]]:
+    """The tables to print, each (title, variant names). The heuristic benchmark holds the variants that train
+    FT-Net's architecture; it is a table of its own when it compares at least two heuristic variants. The first
+    table holds the rest and, of the benchmark's rows, those with FT-Net's own heuristic terms."""
+    names = list(tasks)
+    bench = [n for n in names if policy_architecture(tasks[n]) == "ftnet"]
+    if len({tasks[n].env.rewards.heuristics for n in bench}) < 2:
+        return [(title, names)]
+    main = [n for n in names if n not in bench or tasks[n].env.rewards.heuristics == "ftnet"]
+    return [(title, main), (HEURISTIC_BENCHMARK_TITLE, bench)]
 
 
 def terrain_table(results: dict[str, dict]) -> str:
@@ -112,13 +141,15 @@ def main(argv: list[str] | None = None) -> dict:
     import torch
 
     card = torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu"
+    groups = table_groups({name: task for name, task, _ in resolved}, args.title)
     out = {"date": date.today().isoformat(), "device": device, "card": card, "latent": args.latent,
-           "protocol": dataclasses.asdict(cfg), "variants": results}
+           "protocol": dataclasses.asdict(cfg), "variants": results, "tables": dict(groups)}
     path = Path(args.out)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.with_suffix(".json").write_text(json.dumps(out, indent=1))
-    path.with_suffix(".md").write_text(markdown_table(results, args.title))
-    print(markdown_table(results, args.title))
+    md = "\n".join(markdown_table({n: results[n] for n in rows}, title) for title, rows in groups)
+    path.with_suffix(".md").write_text(md)
+    print(md)
     return out
 
 
