@@ -74,15 +74,15 @@ def terrain_table(results: dict[str, dict]) -> str:
     return "\n### Fig. 8: complete calf failure while walking on evaluation terrains\n\n" + "\n".join(rows) + "\n"
 
 
-def markdown_table(results: dict[str, dict], title: str) -> str:
+def markdown_table(results: dict[str, dict], title: str, note: bool = True) -> str:
     head = ["variant", "FD alpha=0.3 [m]", "FD alpha=0.1 [m]", "SsR [%]", "DynR [%]", "FTL [%]"]
     rows = [f"| {' | '.join(head)} |", f"|{'---|' * len(head)}"]
     for name, r in results.items():
         rows.append(f"| {name} | {r['FD_0.3']:.3f} | {r['FD_0.1']:.3f} | {_rate(r, 'SsR')} | {_rate(r, 'DynR')} | "
                     f"{_rate(r, 'FTL')} |")
-    note = ("\nRates: success % over the trials, with the 95 % Wilson interval in brackets "
-            "(`ftnet.evaluation.wilson_interval`).\n")
-    return f"### {title}\n\n" + "\n".join(rows) + "\n" + note + terrain_table(results)
+    text = ("\nRates: success % over the trials, with the 95 % Wilson interval in brackets "
+            "(`ftnet.evaluation.wilson_interval`).\n") if note else ""
+    return f"### {title}\n\n" + "\n".join(rows) + "\n" + text + terrain_table(results)
 
 
 def _rate(r: dict, key: str) -> str:
@@ -147,7 +147,8 @@ def main(argv: list[str] | None = None) -> dict:
     path = Path(args.out)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.with_suffix(".json").write_text(json.dumps(out, indent=1))
-    md = "\n".join(markdown_table({n: results[n] for n in rows}, title) for title, rows in groups)
+    md = "\n".join(markdown_table({n: results[n] for n in rows}, title, note=i == len(groups) - 1)
+                   for i, (title, rows) in enumerate(groups))  # the rates note once, under the last table
     path.with_suffix(".md").write_text(md)
     print(md)
     return out
