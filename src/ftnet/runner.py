@@ -343,7 +343,8 @@ POLICY_KEYS = ("actor_state_dict", "critic_state_dict", "iter", "ftnet_iteration
 def policy_checkpoint(src: str | Path, dst: str | Path, critic: bool = True) -> Path:
     """Write the checkpoint ``src`` without its optimiser states: enough for play, evaluation, export and an
     adaptor-only phase, not for resuming PPO with its Adam moments. ``critic=False`` also leaves out the critic
-    (the larger network): an actor-only checkpoint, for play, evaluation and export only."""
+    (the larger network): an actor-only checkpoint, for play, evaluation, export and an adaptor-only phase (E_phi's
+    regression does not use the critic; loading one says the critic starts fresh)."""
     loaded = torch.load(src, weights_only=False, map_location="cpu")
     dst = Path(dst)
     dst.parent.mkdir(parents=True, exist_ok=True)
