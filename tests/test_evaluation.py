@@ -149,3 +149,6 @@ def test_table_groups_split_table2_from_the_heuristic_benchmark():
                                         (HEURISTIC_BENCHMARK_TITLE, ["ftnet", "none", "gcpo", "acdr"])]
     baselines = {n: tasks[n] for n in ("ftnet", "netparam", "drparam")}
     assert table_groups(baselines, "T") == [("T", ["ftnet", "netparam", "drparam"])]
+    # two benchmark variants and no row with FT-Net's heuristic terms: the benchmark table alone, no empty Table II
+    pair = {n: tasks[n] for n in ("gcpo", "acdr")}
+    assert table_groups(pair, "T") == [(HEURISTIC_BENCHMARK_TITLE, ["gcpo", "acdr"])]

@@ -52,13 +52,14 @@ def policy_architecture(task) -> str:
 def table_groups(tasks: dict[str, object], title: str) -> list[tuple[str, list[str]]]:
     """The tables to print, each (title, variant names). The heuristic benchmark holds the variants that train
     FT-Net's architecture; it is a table of its own when it compares at least two heuristic variants. The first
-    table holds the rest and, of the benchmark's rows, those with FT-Net's own heuristic terms."""
+    table holds the rest and, of the benchmark's rows, those with FT-Net's own heuristic terms; with none of
+    those (e.g. only gcpo and acdr) there is no first table."""
     names = list(tasks)
     bench = [n for n in names if policy_architecture(tasks[n]) == "ftnet"]
     if len({tasks[n].env.rewards.heuristics for n in bench}) < 2:
         return [(title, names)]
     main = [n for n in names if n not in bench or tasks[n].env.rewards.heuristics == "ftnet"]
-    return [(title, main), (HEURISTIC_BENCHMARK_TITLE, bench)]
+    return ([(title, main)] if main else []) + [(HEURISTIC_BENCHMARK_TITLE, bench)]
 
 
 def terrain_table(results: dict[str, dict]) -> str:
