@@ -254,3 +254,21 @@ def test_latent_shift_is_zero_for_an_encoder_blind_to_mu(ft_run, tmp_path):
     torch.save(ckpt, tmp_path / "model_1.pt")
     blind = mod.latent_shifts("go1_ft", str(tmp_path / "model_1.pt"))
     assert max(blind["shift"].values()) == 0.0
+
+
+def test_reward_rates_agree_with_the_env_episode_sums(ft_run):
+    """scripts/reward_rates.py: with no episode ended, its per-term rates are the env's own per-episode sums over
+    the robot time (4 worlds x 12 steps x dt), healthy and faulted steps together; the objective PPO gets (the total
+    clipped at zero per step) is never below the terms' unclipped sum."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("reward_rates", Path(__file__).parents[1] / "scripts/reward_rates.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out, env = mod.rollout("go1_ft", str(ft_run / "model_1.pt"), worlds=4, steps=12, warmup=0)
+    assert out["falls_per_min"]["all"] == 0.0 and int(env.episode_length_buf.min()) == 12  # no world was reset
+    expected = env.reward_manager.episode_sums.sum(0) / (4 * 12 * env.dt)
+    got = torch.tensor([out["reward_per_s"]["all"][n] for n in env.reward_manager.names])
+    torch.testing.assert_close(got, expected, rtol=1e-5, atol=1e-6)
+    assert out["objective_per_s"]["all"] >= out["reward_per_s"]["all"]["total"] - 1e-6
