@@ -39,6 +39,10 @@ def eval_env(ft_task):
 def test_still_robot_has_no_deviation_and_no_locomotion(eval_env):
     fd = final_deviation(eval_env, still(eval_env), 0.3, SMALL)
     assert fd["arrived"] == 0 and fd["FD"] < 0.02  # it never walks, so it never drifts sideways
+    # the heading at the end is the mean yaw rate times the trial's time (none arrives: all run fd_timeout_s);
+    # a standing robot on a weak calf sags and turns a little (up to 0.08 rad here)
+    for yaw, rate in zip(fd["yaw_end_per_trial"], fd["yaw_rate_per_trial"]):
+        assert abs(yaw - rate * SMALL.fd_timeout_s) < 0.01 and abs(yaw) < 0.2
     assert torch.allclose(eval_env.motor_strength[:, [2, 5, 8, 11]].diagonal(), torch.full((4,), 0.3))
     dyn = recovery_trials(eval_env, still(eval_env), (SMALL.speed, 0.0, 0.0), SMALL, SMALL.walk_s)
     ftl = dyn["recovered"] & (dyn["mean_speed"] >= SMALL.speed_share * SMALL.speed)

@@ -11,7 +11,8 @@ paper's experiments break (Figs. 6, 7); trials cycle over the four legs.
   where it happened (falls are counted). Mean over trials (5 per leg). The yaw-rate command is 0 (the paper's
   "along its local x-axis"); with ``heading_gain`` > 0 an operator holds the heading along world x instead,
   omega_z = clip(heading_gain * wrap(0 - yaw), -1, 1) (legged_gym's heading command), a diagnostic that separates
-  a policy that turns under the fault from one that drifts sideways.
+  a policy that turns under the fault from one that drifts sideways. Per trial also the heading when it ends
+  and its mean yaw rate (``yaw_end_per_trial``, ``yaw_rate_per_trial``, ``mean_abs_yaw_rate``).
 * SsR, stand-still recovery success rate [%]: standing (zero command), complete failure (alpha = 0) at
   ``onset_s``. Success: within ``recovery_s`` of the onset the trunk is upright again (height above the ground
   >= ``min_height`` and tilt <= ``max_tilt``), no fall until the end of the trial, and upright at every step of
@@ -141,6 +142,9 @@ def final_deviation(env, policy, alpha: float, cfg: EvalCfg) -> dict:
     done = torch.zeros(n, dtype=torch.bool, device=env.device)
     fell = torch.zeros_like(done)
     fd = torch.zeros(n, device=env.device)
+    yaw_end = torch.zeros(n, device=env.device)  # heading when the trial ends (rad)
+    wz_sum = torch.zeros(n, device=env.device)  # yaw rate summed over the trial's steps
+    n_steps = torch.zeros(n, device=env.device)
     obs = env.get_observations()
     with torch.inference_mode():
         for _ in range(int(cfg.fd_timeout_s / env.dt)):
@@ -154,12 +158,18 @@ def final_deviation(env, policy, alpha: float, cfg: EvalCfg) -> dict:
             fd = torch.where(~done & arrived, env.base_pos[:, 1].abs(), fd)
             fd = torch.where(~done & terminated, y_before.abs(), fd)
             fell |= ~done & terminated
+            wz_sum += torch.where(done, 0.0, env.base_ang_vel[:, 2])
+            n_steps += (~done).float()
+            yaw_end = torch.where(~done & (arrived | terminated), quat_yaw(env.base_quat), yaw_end)
             done |= arrived | terminated
             if bool(done.all()):
                 break
         fd = torch.where(done, fd, env.base_pos[:, 1].abs())
+        yaw_end = torch.where(done, yaw_end, quat_yaw(env.base_quat))
+    yaw_rate = wz_sum / n_steps.clamp(min=1.0)
     return {"alpha": alpha, "FD": fd.mean().item(), "per_trial": fd.tolist(), "falls": int(fell.sum()),
-            "arrived": int((done & ~fell).sum())}
+            "arrived": int((done & ~fell).sum()), "yaw_end_per_trial": yaw_end.tolist(),
+            "mean_abs_yaw_rate": yaw_rate.abs().mean().item(), "yaw_rate_per_trial": yaw_rate.tolist()}
 
 
 def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, walk_s: float) -> dict:
