@@ -21,6 +21,7 @@ import torch
 
 from ftnet import go1
 from ftnet.evaluation import EvalCfg, make_eval_env
+from ftnet.cli import write_json
 from ftnet.registry import load_task
 from ftnet.runner import load_policy
 
@@ -72,9 +73,7 @@ def main(argv: list[str] | None = None) -> dict:
     out["reward_per_s"]["total"] = sum(out["reward_per_s"].values())
     print(json.dumps({k: out[k] for k in ("checkpoint", "mean_vx", "duty_factor", "mean_normal_force_n",
                                           "mean_foot_height_m")}))
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(out, f, indent=1)
+    write_json(args.json, out)
     return out
 
 

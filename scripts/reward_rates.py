@@ -26,6 +26,7 @@ import json
 import torch
 
 from ftnet.env import Go1Env
+from ftnet.cli import write_json
 from ftnet.registry import load_task
 from ftnet.runner import load_policy
 
@@ -105,9 +106,7 @@ def main(argv: list[str] | None = None) -> dict:
                       "terms_total_per_s": {k: round(v["total"], 4) for k, v in out["reward_per_s"].items()},
                       "falls_per_min": {k: round(v, 3) for k, v in out["falls_per_min"].items()},
                       "fault_active_share": round(out["fault_active_share"], 3)}))
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(out, f, indent=1)
+    write_json(a.json, out)
     return out
 
 

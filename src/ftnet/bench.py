@@ -36,6 +36,7 @@ os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
 import torch
 
 from ftnet.capture import failure_text
+from ftnet.cli import write_json
 
 
 def _sync(device: str) -> None:
@@ -495,9 +496,7 @@ def _write(args, card: str, rows: list[dict], check: dict | None = None, checks:
         out["graph_ppo_vs_rsl_rl"] = check
     if checks:
         out["captured_step_vs_eager"] = checks
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(out, f, indent=1)
+    write_json(args.json, out)
     return out
 
 

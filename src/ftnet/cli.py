@@ -6,6 +6,7 @@ User errors (unknown task, bad arguments, missing runs) exit with status 2 and a
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import sys
@@ -129,3 +130,10 @@ def resolve_checkpoint(run_dir: Path, checkpoint: int) -> Path:
         its = ", ".join(str(checkpoint_iteration(m)) for m in models)
         fail(f"checkpoint {path} not found; iterations there: {its}")
     return path
+
+
+def write_json(path: str | None, out: dict) -> None:
+    """Write a script's figures to ``path`` (its ``--json``), if one was given."""
+    if path:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        Path(path).write_text(json.dumps(out, indent=1))
