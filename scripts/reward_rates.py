@@ -61,7 +61,7 @@ def rollout(task_name: str, checkpoint: str, env_task: str | None = None, latent
     with torch.inference_mode():
         for k in range(steps):
             record[0] = k >= warmup
-            faulted = env.fault_active.long()  # the state the step's reward is computed in
+            faulted = env.fault_active.long()  # the fault state as the step begins: falls are split by it
             obs, _, dones, extras = env.step(policy(obs))
             if record[0]:
                 falls.index_add_(0, faulted, (dones.bool() & ~extras["time_outs"].bool()).float())

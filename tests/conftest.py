@@ -13,6 +13,17 @@ import torch
 torch.set_num_threads(1)
 
 
+
+def load_script(name: str):
+    """scripts/NAME.py as a module (the scripts are not a package)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(name, Path(__file__).parents[1] / "scripts" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
 @pytest.fixture(scope="session")
 def flat_task():
     from ftnet.registry import load_task

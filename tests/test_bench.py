@@ -19,12 +19,9 @@ def test_bench_writes_rows(tmp_path):
 
 
 def test_train_flags_take_only_what_passed_and_paid():
-    import importlib.util
-    from pathlib import Path
+    from conftest import load_script
 
-    spec = importlib.util.spec_from_file_location("train_flags", Path(__file__).parents[1] / "scripts/train_flags.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("train_flags")
     row = {"task": "go1_ft", "env_steps_per_s": 4.1e5, "env_captured_steps_per_s": 5.6e5,
            "train_update_s_per_iter": 0.05, "train_stock_update_s_per_iter": 0.13}
     good = {"rows": [row], "graph_ppo_vs_rsl_rl": {"captured": True, "max_rel_loss_diff": 1e-6},

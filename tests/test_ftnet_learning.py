@@ -239,12 +239,9 @@ def test_sync_free_gaussian_draws_torch_normals_actions_bit_for_bit():
 def test_latent_shift_is_zero_for_an_encoder_blind_to_mu(ft_run, tmp_path):
     """scripts/latent_shift.py: an E_theta whose first layer ignores mu (zero weights) maps every fault to the
     healthy latent (all shifts 0); the checkpoint's own E_theta sees each of the 16 scripted faults (> 0)."""
-    import importlib.util
-    from pathlib import Path
+    from conftest import load_script
 
-    spec = importlib.util.spec_from_file_location("latent_shift", Path(__file__).parents[1] / "scripts/latent_shift.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("latent_shift")
     seen = mod.latent_shifts("go1_ft", str(ft_run / "model_1.pt"))
     assert len(seen["shift"]) == 16 and min(seen["shift"].values()) > 0
     ckpt = torch.load(ft_run / "model_1.pt", weights_only=False)
@@ -260,12 +257,9 @@ def test_reward_rates_agree_with_the_env_episode_sums(ft_run):
     """scripts/reward_rates.py: with no episode ended, its per-term rates are the env's own per-episode sums over
     the robot time (4 worlds x 12 steps x dt), healthy and faulted steps together; the objective PPO gets (the total
     clipped at zero per step) is never below the terms' unclipped sum."""
-    import importlib.util
-    from pathlib import Path
+    from conftest import load_script
 
-    spec = importlib.util.spec_from_file_location("reward_rates", Path(__file__).parents[1] / "scripts/reward_rates.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("reward_rates")
     out, env = mod.rollout("go1_ft", str(ft_run / "model_1.pt"), worlds=4, steps=12, warmup=0)
     assert out["falls_per_min"]["all"] == 0.0 and int(env.episode_length_buf.min()) == 12  # no world was reset
     expected = env.reward_manager.episode_sums.sum(0) / (4 * 12 * env.dt)

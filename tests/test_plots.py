@@ -52,14 +52,12 @@ def test_learning_curve_png_has_a_panel_per_tag(tmp_path):
 def test_plot_curves_puts_runs_on_samples_and_leaves_the_resume_restart_out(tmp_path):
     """scripts/plot_curves.py: x is env steps (iteration x worlds x 24), and the episode statistics of the
     resume_gap iterations after a chunk boundary are left out (NaN), other tags kept."""
-    import importlib.util
     import json
     import math
-    from pathlib import Path
 
-    spec = importlib.util.spec_from_file_location("plot_curves", Path(__file__).parents[1] / "scripts/plot_curves.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    from conftest import load_script
+
+    mod = load_script("plot_curves")
     # two chunks, iterations 0-3 and 4-9 (resumed at 4), 1000 worlds x go1_ft's 24 steps: 24,000 per iteration
     result = {"task": "go1_ft", "num_envs": 1000, "chunks": [{"iterations": 4, "last_iteration": 3}, {"iterations": 6, "last_iteration": 9}],
               "learning_curve": {"Train/mean_reward": [[i, float(i)] for i in range(10)],
@@ -76,13 +74,11 @@ def test_plot_curves_puts_runs_on_samples_and_leaves_the_resume_restart_out(tmp_
 
 def test_collect_result_writes_json_that_reads_back_the_same():
     """scripts/collect_result.py's compact layout (one line per learning-curve tag) is still plain JSON."""
-    import importlib.util
     import json
-    from pathlib import Path
 
-    spec = importlib.util.spec_from_file_location("collect_result", Path(__file__).parents[1] / "scripts/collect_result.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    from conftest import load_script
+
+    mod = load_script("collect_result")
     out = {"task": "go1_ft", "chunks": [{"run": "a", "iterations": 2}], "play": None,
            "learning_curve": {"Train/mean_reward": [[0, 1.5], [1, 2.25]], "Loss/value": [[0, -0.5]]}}
     text = mod.dumps(out)
@@ -95,12 +91,9 @@ def test_fault_contacts_counts_windows_by_hand_and_stops_at_the_fall():
     ends at 3.5 s. Before the onset FR, FL, RL touch at every step and RR never; in [2, 3) s FR is up and RR
     touches at k = 120 and 121 (2 of 50 steps); from 3 s FR touches at even k (k = 150..174: 13 of 25 steps).
     Records after the end (a new episode, all feet down) must not count."""
-    import importlib.util
-    from pathlib import Path
+    from conftest import load_script
 
-    spec = importlib.util.spec_from_file_location("fault_contacts", Path(__file__).parents[1] / "scripts/fault_contacts.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("fault_contacts")
     recs = []
     for k in range(1, 201):
         t = k / 50
