@@ -17,6 +17,7 @@ import json
 from pathlib import Path
 
 from ftnet import go1
+from ftnet.cli import write_json
 from ftnet.faults import parse_fault_spec
 
 
@@ -59,8 +60,7 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"{name} ({r['fault']}, ended {r['terminated_at_s']}): " + " | ".join(
             f"[{w['from_s']:g},{w['to_s']:g}) {c}" for w, c in zip(r["windows"], cells))
               + f" | steps in contact after onset {r['contact_steps_after_onset']} of {r['steps_after_onset']}")
-    if args.json:
-        Path(args.json).write_text(json.dumps(result, indent=1))
+    write_json(args.json, result)
     return result
 
 

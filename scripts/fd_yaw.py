@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import argparse
 
+import torch
+
 from ftnet import go1
-from ftnet.evaluation import EvalCfg, final_deviation, make_eval_env
+from ftnet.evaluation import EvalCfg, final_deviation, leg_means, make_eval_env
 from ftnet.cli import write_json
 from ftnet.registry import load_task
 from ftnet.runner import load_policy
@@ -37,11 +39,8 @@ def main(argv: list[str] | None = None) -> dict:
     out = {"task": args.task, "checkpoint": args.checkpoint, "latent": args.latent, "alphas": {}}
     for alpha in args.alphas:
         r = final_deviation(env, policy, alpha, cfg)
-        by_leg = {}
-        for k, leg in enumerate(go1.LEGS):  # trial i breaks the calf of leg i % 4
-            idx = range(k, env.num_envs, 4)
-            by_leg[leg] = {"FD": sum(r["per_trial"][i] for i in idx) / len(idx),
-                           "yaw_rate": sum(r["yaw_rate_per_trial"][i] for i in idx) / len(idx)}
+        fd, wz = leg_means(torch.tensor(r["per_trial"])), leg_means(torch.tensor(r["yaw_rate_per_trial"]))
+        by_leg = {leg: {"FD": fd[leg], "yaw_rate": wz[leg]} for leg in go1.LEGS}
         out["alphas"][str(alpha)] = {k: r[k] for k in ("FD", "mean_abs_yaw_rate", "arrived", "falls")} | {
             "per_leg": by_leg, "yaw_end_per_trial": r["yaw_end_per_trial"]}
         print(f"[ftnet] alpha {alpha}: FD {r['FD']:.3f} m, mean |yaw rate| {r['mean_abs_yaw_rate']:.3f} rad/s, "

@@ -12,12 +12,11 @@ whether the policy uses it). Prints one line per task and, with ``--json``, writ
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
 
 import torch
 
 from ftnet import go1
+from ftnet.cli import write_json
 from ftnet.evaluation import EvalCfg, make_eval_env
 from ftnet.faults import parse_fault_spec
 from ftnet.registry import load_task
@@ -52,8 +51,7 @@ def main(argv: list[str] | None = None) -> dict:
     out = latent_shifts(args.task, args.checkpoint, args.device)
     print(args.task, f"|z_healthy| {out['latent_norm_healthy']:.3f}",
           " ".join(f"{k}:{v:.2f}" for k, v in out["shift"].items()))
-    if args.json:
-        Path(args.json).write_text(json.dumps(out, indent=1))
+    write_json(args.json, out)
     return out
 
 

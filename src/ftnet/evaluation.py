@@ -255,9 +255,14 @@ def rate_with_interval(success: torch.Tensor) -> tuple[float, list[float]]:
     return 100.0 * k / max(n, 1), list(wilson_interval(k, n))
 
 
+def leg_means(values: torch.Tensor) -> dict[str, float]:
+    """Mean of a per-trial value per failed leg: world k broke the calf of leg k % 4 (go1.LEGS order)."""
+    return {leg: values[k::4].float().mean().item() for k, leg in enumerate(go1.LEGS)}
+
+
 def per_leg(success: torch.Tensor) -> dict[str, float]:
-    """Success rate [%] per failed leg: world k broke the calf of leg k % 4 (go1.LEGS order)."""
-    return {leg: 100.0 * success[k::4].float().mean().item() for k, leg in enumerate(go1.LEGS)}
+    """Success rate [%] per failed leg (:func:`leg_means` of the success flags)."""
+    return {leg: 100.0 * mean for leg, mean in leg_means(success).items()}
 
 
 EVAL_TERRAINS = ("slope", "cobble", "steps")
