@@ -74,16 +74,18 @@ def rollout(task_name: str, checkpoint: str, env_task: str | None = None, latent
         d["total"] = float(row.sum())
         return d
 
+    def by_state(x: torch.Tensor, scale: float = 1.0) -> dict:
+        """``x`` (2,), summed over healthy and fault-active steps: per second (times ``scale``) of each time."""
+        return {"all": float(x.sum() / seconds.sum().clamp(min=1e-9) * scale),
+                "healthy": float(x[0] / seconds[0].clamp(min=1e-9) * scale),
+                "fault_active": float(x[1] / seconds[1].clamp(min=1e-9) * scale)}
+
     out = {"task": task_name, "checkpoint": checkpoint, "latent": latent, "env_task": env_task or task_name,
            "worlds": worlds, "steps": steps, "warmup": warmup, "seed": seed,
            "fault_active_share": float(n_steps[1] / n_steps.sum()),
-           "objective_per_s": {"all": float(objective.sum() / seconds.sum().clamp(min=1e-9)),
-                               "healthy": float(objective[0] / seconds[0].clamp(min=1e-9)),
-                               "fault_active": float(objective[1] / seconds[1].clamp(min=1e-9))},
+           "objective_per_s": by_state(objective),
            "reward_per_s": {"all": rates(total_s), "healthy": rates(per_s[0]), "fault_active": rates(per_s[1])},
-           "falls_per_min": {"all": float(falls.sum() / seconds.sum() * 60),
-                             "healthy": float(falls[0] / seconds[0].clamp(min=1e-9) * 60),
-                             "fault_active": float(falls[1] / seconds[1].clamp(min=1e-9) * 60)}}
+           "falls_per_min": by_state(falls, 60.0)}
     return out, env
 
 
