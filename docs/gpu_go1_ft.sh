@@ -21,7 +21,8 @@
 #   restore:FILE unpack a run tarball that trainpar packed ($OUT/run_TASK_gpu.tar.gz, brought back and carried in again,
 #                e.g. .devpack/run_go1_ft_gcpo_gpu.tar.gz) into $RUNS, so that the next train:TASK resumes it
 #   adapt:TASK   the adaptor phase alone (ADAPT_ITERS, default 150) on the checkpoint run FROM (a directory), e.g.
-#                FROM=docs/results/go1_ft_h100_197M: what a full training's last 150 iterations do
+#                FROM=docs/results/go1_ft_h100_197M: what a full training's last 150 iterations do; packs the new run
+#                into $OUT/adapt_TASK_gpu.tar.gz
 #   play:TASK    20 s at 0.35 m/s with FR_calf alpha = 0 at 10 s; TASK.json (summary, play, learning curve of all
 #                chunks) and the last checkpoint TASK_model.pt into $OUT
 #   eval         Table II (+ Fig. 8 on EVAL_TERRAINS, default "slope cobble steps") over every variant trained here
@@ -33,6 +34,14 @@ TRAIN_S=${TRAIN_S:-420}
 RUNS=${RUNS:-/root/runs}
 SEED=${SEED:-1}
 RUN_NAME=gpu; [ "$SEED" = 1 ] || RUN_NAME=gpu_s$SEED
+
+pack_run() {  # $OUT/$2: the latest run directory of task $1 (logs, config) and the task's last checkpoint
+  local run ckpt
+  run=$({ ls -td "$RUNS/$1"/*_"$RUN_NAME" 2>/dev/null || true; } | head -1)
+  ckpt=$(last_checkpoint "$1")  # over all its runs: a run that died before saving still packs a resumable one
+  [ -n "$run" ] && (cd "$RUNS" && tar -czf "$OUT/$2" $(find "${run#$RUNS/}" -type f ! -name 'model_*.pt') \
+    ${ckpt:+"${ckpt#$RUNS/}"}) || true
+}
 
 last_checkpoint() {  # the highest model_<it>.pt over the task's runs, or nothing
   { ls "$RUNS/$1"/*_"${2:-$RUN_NAME}"/model_*.pt 2>/dev/null || true; } | awk -F'model_' '{split($2, a, "."); print a[1], $0}' | sort -n | tail -1 \
@@ -86,10 +95,7 @@ for job in "$@"; do
     for i in "${!tasks[@]}"; do
       wait "${pids[$i]}" || fail=1
       t=${tasks[$i]}; sed "s/^/[$t] /" "$OUT/trainpar_$t.txt"; rm -f "$OUT/trainpar_$t.txt"
-      run=$({ ls -td "$RUNS/$t"/*_"$RUN_NAME" 2>/dev/null || true; } | head -1)
-      ckpt=$(last_checkpoint "$t")
-      [ -n "$run" ] && (cd "$RUNS" && tar -czf "$OUT/run_${t}_$RUN_NAME.tar.gz" $(find "${run#$RUNS/}" -type f ! -name 'model_*.pt') \
-        ${ckpt:+"${ckpt#$RUNS/}"}) || true
+      pack_run "$t" "run_${t}_$RUN_NAME.tar.gz"
     done
     [ "$fail" -eq 0 ] || exit 1
     ;;
@@ -105,6 +111,7 @@ for job in "$@"; do
       || { tail -30 "$OUT/adapt_$task.log"; exit 1; }
     grep -E "^\[ftnet\]" "$OUT/adapt_$task.log" | sed -n '1p;$p'
     grep -E "adaptor phase" "$OUT/adapt_$task.log" | sed -n '1p;$p'
+    RUN_NAME=gpu pack_run "$task" "adapt_${task}_gpu.tar.gz"  # the new run, its final checkpoint: restore:-able
     ;;
   play:*)
     task=${job#play:}
