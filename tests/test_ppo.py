@@ -2,6 +2,8 @@
 
 On the CPU the step runs eagerly; on CUDA the same step is what the graph records (``ftnet.ppo``)."""
 
+import dataclasses
+
 import pytest
 import torch
 
@@ -174,3 +176,20 @@ def test_go1_ft_rollout_step_has_no_host_read(ft_flat_train_env, ft_task):
             if step == 1:
                 assert bool(dones[0]) and env.episode_length_buf[0] == 0  # the reset ran inside the recorder
     assert len(recorder.ops) > 500
+
+
+def test_go1_ft_8192_takes_4096_x_2000s_gradient_steps_and_mini_batch_size():
+    """By hand: 4096 x 24 / 4 = 8192 x 24 / 8 = 24,576 samples per mini-batch; 2000 x 5 x 4 = 1000 x 5 x 8 = 40,000
+    gradient steps over the paper's 4096 x 24 x 2000 = 196,608,000 env steps."""
+    paper, fast = load_task("go1_ft"), load_task("go1_ft_8192")
+    assert paper.env == dataclasses.replace(fast.env, num_envs=4096)  # the same env otherwise
+    for task, envs, iters, mbs in ((paper, 4096, 2000, 4), (fast, 8192, 1000, 8)):
+        t = task.train
+        assert (task.env.num_envs, t.max_iterations, t.ppo.num_mini_batches, t.adaptor.mini_batches) == (envs, iters, mbs, mbs)
+        assert envs * t.num_steps_per_env // mbs == 24_576
+        assert iters * t.ppo.num_learning_epochs * mbs == 40_000
+        assert envs * t.num_steps_per_env * iters == 196_608_000
+    rsl = fast.train.to_rsl_rl()["algorithm"]
+    assert (rsl["num_mini_batches"], rsl["adaptor_mini_batches"]) == (8, 8)
+    assert dataclasses.replace(fast.train, experiment_name="go1_ft", max_iterations=2000,
+                               ppo=paper.train.ppo, adaptor=paper.train.adaptor) == paper.train
