@@ -76,9 +76,11 @@ for job in "$@"; do
       args=(--resume --load_run "$(dirname "$ckpt")" --checkpoint "$it" --max_iterations "$remaining" --run_name "$RUN_NAME")
     fi
     extra="TRAIN_ARGS_$task"  # per-task arguments, e.g. TRAIN_ARGS_go1_ft_noheur="--adaptor_iterations 0"
-    rc=0
+    rc=0; t0=$(date +%s.%N)  # the process's wall time, Python start-up included (#6: one command trains FT-Net)
     timeout --preserve-status -k 60 "$TRAIN_S" python3 train.py --task "$task" --num_envs "$envs" --seed "$SEED" --logdir "$RUNS" \
       --save_interval 25 ${TRAIN_ARGS:-$(cat "$RUNS/train_flags" 2>/dev/null || true)} ${!extra:-} "${args[@]}" >> "$OUT/train_$task.log" 2>&1 || rc=$?
+    echo "[gpu] $task: train.py process wall $(awk -v a="$t0" -v b="$(date +%s.%N)" 'BEGIN {printf "%.1f", b - a}') s" \
+      | tee -a "$OUT/train_$task.log"
     # a SIGTERM that lands while a finished run is exiting still leaves its summary.json: that is a success
     run=$({ ls -td "$RUNS/$task"/*_"$RUN_NAME" 2>/dev/null || true; } | head -1)
     if [ "$rc" -ne 0 ] && [ ! -f "$run/summary.json" ]; then tail -30 "$OUT/train_$task.log"; exit 1; fi
