@@ -47,6 +47,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--adaptor_iterations", type=int, default=None, metavar="N",
                    help="FT-Net tasks: iterations of the adaptor phase after PPO (default: the task's "
                         "AdaptorCfg.after_iterations; 0: none)")
+    p.add_argument("--reward", action="append", default=[], metavar="TERM=WEIGHT",
+                   help="set one reward term's weight w_i (repeatable; 0 switches a term off), e.g. "
+                        "--reward vhip_acceleration=0.002: a screening row without a task file of its own")
     p.add_argument("--distributed", action="store_true",
                    help="multi-GPU under torchrun: one process per GPU (cuda:LOCAL_RANK), gradients all-reduced")
     return p.parse_args(argv)
@@ -78,6 +81,7 @@ def main(argv: list[str] | None = None) -> Path:
         cli.fail(f"--adaptor_iterations must be at least 0, got {args.adaptor_iterations}")
     if args.save_interval is not None and args.save_interval < 1:
         cli.fail(f"--save_interval must be at least 1, got {args.save_interval}")
+    rewards = cli.reward_overrides(args.reward)
     exp_dir = cli.experiment_dir(args.logdir, task)
     resume_path = cli.resolve_checkpoint(cli.resolve_run(args.load_run, exp_dir), args.checkpoint) if args.resume else None
 
@@ -88,6 +92,7 @@ def main(argv: list[str] | None = None) -> Path:
     cli.setup_torch(device)
     torch.manual_seed(seed)
     env_cfg = dataclasses.replace(task.env, num_envs=num_envs, seed=seed)
+    env_cfg = cli.with_reward_weights(env_cfg, rewards)
     if args.capture_env_step:
         env_cfg = dataclasses.replace(env_cfg, sim=dataclasses.replace(env_cfg.sim, capture_env_step=True))
     train_cfg = task.train

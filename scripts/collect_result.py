@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 
-CURVE_PREFIXES = ("Train/", "Loss/", "Adaptor/", "Episode_Monitor/", "Episode_Termination/", "Perf/total_fps",
+CURVE_PREFIXES = ("Train/", "Loss/", "Adaptor/", "Episode_Monitor/", "Episode_Termination/", "Gait/", "Perf/total_fps",
                   "Episode_Reward/tracking_lin_vel")
 
 

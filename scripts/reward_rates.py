@@ -1,7 +1,8 @@
 """Which policy does a task's training objective prefer? Each reward term's rate in the task's training env.
 
     python scripts/reward_rates.py --task go1_ft --checkpoint docs/results/go1_ft_h100_197M/model_999.pt \
-        [--latent encoder|adaptor] [--env_task TASK] [--worlds 64] [--steps 1000] [--seed 1] [--json out.json]
+        [--latent encoder|adaptor] [--env_task TASK] [--reward TERM=WEIGHT ...] [--worlds 64] [--steps 1000] \
+        [--seed 1] [--json out.json]
 
 Unlike ``scripts/gait_loads.py`` (evaluation env: flat, nominal robot, no faults, one command), this runs the
 policy in the training env of ``--env_task`` (default ``--task``) as PPO sees it: its terrain, domain
@@ -26,16 +27,20 @@ import json
 import torch
 
 from ftnet.env import Go1Env
+from ftnet import cli
 from ftnet.cli import write_json
 from ftnet.registry import load_task
 from ftnet.runner import load_policy
 
 
 def rollout(task_name: str, checkpoint: str, env_task: str | None = None, latent: str = "encoder", worlds: int = 64,
-            steps: int = 1000, warmup: int = 50, seed: int = 1, device: str = "cpu") -> tuple[dict, Go1Env]:
-    """The figures of this script (the docstring above) and the env they were measured in."""
+            steps: int = 1000, warmup: int = 50, seed: int = 1, device: str = "cpu",
+            rewards: dict[str, float] | None = None) -> tuple[dict, Go1Env]:
+    """The figures of this script (the docstring above) and the env they were measured in; ``rewards`` sets
+    reward weights of the env's task (``--reward``)."""
     task = load_task(task_name)
-    env = Go1Env(dataclasses.replace(load_task(env_task or task_name).env, num_envs=worlds, seed=seed), device)
+    env_cfg = cli.with_reward_weights(load_task(env_task or task_name).env, rewards or {})
+    env = Go1Env(dataclasses.replace(env_cfg, num_envs=worlds, seed=seed), device)
     _, policy = load_policy(env, task, checkpoint, device, latent=latent)
     rm = env.reward_manager
     # row 0: healthy steps, row 1: steps with a fault active; one column per term
@@ -100,9 +105,14 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--warmup", type=int, default=50)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--device", default="cpu")
+    p.add_argument("--reward", action="append", default=[], metavar="TERM=WEIGHT",
+                   help="set a reward weight of the env's task (as train.py --reward); weight 1 reports a term's "
+                        "raw mean rate, e.g. --reward vhip_acceleration_abs=1")
     p.add_argument("--json", default=None)
     a = p.parse_args(argv)
-    out, _ = rollout(a.task, a.checkpoint, a.env_task, a.latent, a.worlds, a.steps, a.warmup, a.seed, a.device)
+    out, _ = rollout(a.task, a.checkpoint, a.env_task, a.latent, a.worlds, a.steps, a.warmup, a.seed, a.device,
+                     cli.reward_overrides(a.reward))
+    out["rewards_set"] = cli.reward_overrides(a.reward)
     print(json.dumps({"checkpoint": a.checkpoint, "env_task": out["env_task"],
                       "objective_per_s": {k: round(v, 4) for k, v in out["objective_per_s"].items()},
                       "terms_total_per_s": {k: round(v["total"], 4) for k, v in out["reward_per_s"].items()},

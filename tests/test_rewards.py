@@ -32,6 +32,9 @@ def state(**kw):
         rear_joints=torch.arange(6, 12),
         feet_air_time_at_touchdown=torch.zeros(1, 4),
         feet_first_contact=torch.zeros(1, 4, dtype=torch.bool),
+        feet_contact_time=torch.zeros(1, 4),
+        feet_last_air_time=torch.zeros(1, 4),
+        feet_last_contact_time=torch.zeros(1, 4),
     )
     base.update(kw)
     return SimpleNamespace(**base)
@@ -89,6 +92,11 @@ def test_feet_air_time_bookkeeping():
     # touchdown step: t_air = 20 * 0.02 = 0.4 s
     assert got[21] == pytest.approx(0.4 - 0.5)
     assert sum(v != 0.0 for v in got) == 1
+    # the last finished swing of FR: those 0.4 s; its last finished stance: steps 0 and 1 (the filter keeps the
+    # contact of step 0 through step 1), 0.04 s; the other feet never lifted
+    assert s.feet_last_air_time[0].tolist() == pytest.approx([0.4, 0.0, 0.0, 0.0])
+    assert s.feet_last_contact_time[0].tolist() == pytest.approx([0.04, 0.0, 0.0, 0.0])
+    assert s.feet_contact_time[0, 1].item() == pytest.approx(23 * 0.02)
     # no reward while standing (planar command below 0.1 m/s)
     s.commands = torch.zeros(1, 3)
     s.feet_air_time_at_touchdown = torch.tensor([[0.4, 0.0, 0.0, 0.0]])
@@ -106,3 +114,45 @@ def test_manager_weights_scale_by_dt_and_clip():
     assert clipped.compute(s).item() == 0.0
     with pytest.raises(ValueError, match="unknown reward terms"):
         rewards.RewardManager(RewardsCfg(weights={"nope": 1.0}), 0.02, 1, torch.device("cpu"))
+
+
+def test_other_heuristic_forms():
+    """theta = 0.3 rad at a 0.3 m pendulum: dead zone 0.3 - 0.1 = 0.2; |theta_ddot| = 9.81 sin(0.3) / 0.3 = 9.664."""
+    com = torch.tensor([[0.3 * math.sin(0.3), 0.0, 0.3 * math.cos(0.3)]])
+    square = torch.tensor([[[0.2, -0.1, 0.0], [0.2, 0.1, 0.0], [-0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]]])
+    s = state(com=com, cop=torch.zeros(1, 3), foot_pos=square, foot_contact=torch.ones(1, 4, dtype=torch.bool),
+              fault_active=torch.tensor([False]))
+    assert rewards.vhip_angle_deadzone(s).item() == pytest.approx(0.2, abs=1e-5)
+    assert rewards.vhip_acceleration_abs(s).item() == pytest.approx(9.81 * math.sin(0.3) / 0.3, rel=1e-5)
+    # COM^proj at (0.0887, 0) in the 0.4 x 0.2 m rectangle: farthest edge x = -0.2, 0.2887 m away; only under a fault
+    assert rewards.support_polygon_distance_fault(s).item() == 0.0
+    s.fault_active = torch.tensor([True])
+    assert rewards.support_polygon_distance_fault(s).item() == pytest.approx(0.2 + 0.3 * math.sin(0.3), rel=1e-5)
+
+
+def test_feet_air_time_variance():
+    """Air times 0.8 (clipped to 0.5), 0.3, 0.3, 0.3 s: mean 0.35, variance (0.15^2 + 3 * 0.05^2) / 4 = 0.0075; equal
+    contact times add nothing. A foot up for longer than its last swing counts with its current air time."""
+    s = state(feet_last_air_time=torch.tensor([[0.8, 0.3, 0.3, 0.3]]), feet_air_time=torch.zeros(1, 4),
+              feet_last_contact_time=torch.full((1, 4), 0.2), feet_contact_time=torch.zeros(1, 4))
+    assert rewards.feet_air_time_variance(s).item() == pytest.approx(0.0075)
+    s.feet_last_air_time = torch.full((1, 4), 0.3)
+    s.feet_air_time = torch.tensor([[0.0, 0.0, 0.7, 0.0]])  # RR in the air for 0.7 s now
+    assert rewards.feet_air_time_variance(s).item() == pytest.approx(0.0075)
+
+
+def test_weights_by_share():
+    """Sec. III-A.1's rule: theta's mean 0.19 rad, tracking 1.44 per second, 5 %: w = -0.05 * 1.44 / 0.19."""
+    w = rewards.weights_by_share({"vhip_angle": 0.19, "vhip_acceleration": 36.0}, 1.44, 0.05)
+    assert w == pytest.approx({"vhip_angle": -0.378947, "vhip_acceleration": -0.002})
+    with pytest.raises(ValueError, match="positive mean"):
+        rewards.weights_by_share({"vhip_angle": 0.0}, 1.44, 0.05)
+
+
+def test_set_weights_override_the_heuristic_variant():
+    """A weight given in RewardsCfg.weights wins over the heuristic variant's (train.py --reward)."""
+    cfg = RewardsCfg(heuristics="ftnet", weights={**TABLE_I_WEIGHTS, "vhip_acceleration": 0.0, "vhip_angle": -0.4})
+    w = cfg.all_weights()
+    assert w["vhip_acceleration"] == 0.0 and w["vhip_angle"] == -0.4 and w["support_polygon_distance"] == -0.01
+    m = rewards.RewardManager(cfg, 0.02, 1, torch.device("cpu"))
+    assert "vhip_acceleration" not in m.names and "vhip_angle" in m.names

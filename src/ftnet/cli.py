@@ -6,6 +6,7 @@ User errors (unknown task, bad arguments, missing runs) exit with status 2 and a
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import re
@@ -21,6 +22,35 @@ from ftnet.config import TaskCfg
 
 CPU_DEFAULT_NUM_ENVS = 16
 """Worlds used on a CPU when --num_envs is not given (mujoco_warp on CPU is single-threaded)."""
+
+
+def reward_overrides(specs: list[str]) -> dict[str, float]:
+    """``--reward`` values, ``["TERM=WEIGHT", ...]`` -> {TERM: WEIGHT}; each TERM a registered reward term of
+    :mod:`ftnet.rewards` (else exit 2)."""
+    from ftnet.rewards import TERMS
+
+    out = {}
+    for spec in specs:
+        name, sep, value = spec.partition("=")
+        try:
+            weight = float(value)
+        except ValueError:
+            weight = None
+        if not sep or weight is None:
+            fail(f"--reward must be TERM=WEIGHT, got {spec!r}")
+        if name not in TERMS:
+            fail(f"--reward: unknown reward term {name!r}; known: {', '.join(sorted(TERMS))}")
+        out[name] = weight
+    return out
+
+
+def with_reward_weights(env_cfg, weights: dict[str, float]):
+    """``env_cfg`` (an EnvCfg) with these reward weights set (they win over the task's and its heuristic
+    variant's, :meth:`ftnet.config.RewardsCfg.all_weights`)."""
+    if not weights:
+        return env_cfg
+    r = env_cfg.rewards
+    return dataclasses.replace(env_cfg, rewards=dataclasses.replace(r, weights={**r.weights, **weights}))
 
 
 def fail(message: str) -> "NoReturn":  # noqa: F821

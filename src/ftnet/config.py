@@ -129,6 +129,9 @@ HEURISTIC_WEIGHTS = MappingProxyType(
     {
         # Table I, red rows (Sec. III-A.2)
         "ftnet": _frozen_map({"vhip_angle": -0.015, "vhip_acceleration": -0.01, "support_polygon_distance": -0.01}),
+        # Table I exactly as printed, whatever "ftnet" becomes (go1_ft_paper)
+        "ftnet_paper": _frozen_map({"vhip_angle": -0.015, "vhip_acceleration": -0.01,
+                                    "support_polygon_distance": -0.01}),
         # the baseline [29]: Table I without the heuristic terms
         "none": _frozen_map({}),
         # GCPO [25]: recovery encouraged with a ||ZMP - COM|| penalty (weight ours: the scale of the ftnet terms)
@@ -153,6 +156,10 @@ class RewardsCfg:
     """Table I's 0.5 s in sum_f (t_air,f - 0.5)."""
     only_positive_rewards: bool = True
     """Clip the total reward at zero from below (legged_gym default): avoids learning early termination."""
+    vhip_angle_deadzone: float = 0.1
+    """theta_0 (rad) of ``vhip_angle_deadzone``, max(theta - theta_0, 0)."""
+    feet_air_time_variance_clip: float = 0.5
+    """Air and contact times are clipped at this (s) in ``feet_air_time_variance``."""
     heuristics: str = "none"
     """Heuristic terms added to ``weights``: "ftnet" (VHIP angle, VHIP acceleration, support polygon; Table I),
     "none" (the baseline), "gcpo" (||ZMP - COM||) or "acdr" (constant penalty under a fault); Sec. IV-E."""
@@ -167,8 +174,9 @@ class RewardsCfg:
             raise ValueError(f"heuristics must be one of {sorted(HEURISTIC_WEIGHTS)}, got {self.heuristics!r}")
 
     def all_weights(self) -> dict[str, float]:
-        """``weights`` plus the terms of the selected heuristic variant."""
-        return {**self.weights, **HEURISTIC_WEIGHTS[self.heuristics]}
+        """The terms of the selected heuristic variant and ``weights``; a term in both takes its weight from
+        ``weights`` (so ``train.py --reward vhip_acceleration=0`` switches one heuristic term off)."""
+        return {**HEURISTIC_WEIGHTS[self.heuristics], **self.weights}
 
 
 @dataclass(frozen=True, kw_only=True)

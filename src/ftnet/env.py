@@ -9,7 +9,9 @@ State buffers that reward and observation functions read (all (num_envs, ...), b
     base_pos (3, world), base_quat (4), base_lin_vel (3), base_ang_vel (3), projected_gravity (3),
     base_height (), dof_pos (12), dof_vel (12), last_dof_vel (12), actions (12), last_actions (12),
     commands (3), foot_force (4, N), foot_contact (4, bool), feet_air_time (4, s),
-    feet_first_contact (4, bool), feet_air_time_at_touchdown (4, s), body_contact (bool), joint_torque (12),
+    feet_first_contact (4, bool), feet_air_time_at_touchdown (4, s), feet_contact_time (4, s: current stance),
+    feet_last_air_time, feet_last_contact_time (4, s: the last finished swing and stance), body_contact (bool),
+    joint_torque (12), gait (:class:`ftnet.gait.GaitCounter`),
     com (3, world: whole-robot centre of mass), com_vel, com_acc (3, world, finite differences),
     foot_pos (4, 3, world: foot contact points), cop (3, world: Eq. 2), motor_strength (12), fault_active ().
 
@@ -26,7 +28,7 @@ from tensordict import TensorDict
 
 from rsl_rl.env import VecEnv
 
-from ftnet import go1, heuristics, observations
+from ftnet import gait, go1, heuristics, observations
 from ftnet.capture import PersistentState, StepGraph, clone_outputs
 from ftnet.config import EnvCfg
 from ftnet.faults import FaultSpec, MotorFaults
@@ -84,6 +86,8 @@ class Go1Env(VecEnv):
         )
         self.rigid_body = RigidBodyRandomizer(cfg.domain_rand, self.sim, self.generator)
         self._height_points = height_map_points(self.device)
+        self.gait = gait.GaitCounter(self.num_envs, self.device)
+        """Duty factors of the feet over each episode's healthy walking steps (``Gait/*`` in the logs)."""
         self._init_buffers()
         self._ep_reward_means = torch.zeros(len(self.reward_manager.names), device=self.device)
         self._ep_monitor_means = torch.zeros(len(self.reward_manager.monitor_names), device=self.device)
@@ -91,7 +95,7 @@ class Go1Env(VecEnv):
         rm = self.reward_manager
         self._log_keys = (
             [f"Episode_Reward/{k}" for k in rm.names] + [f"Episode_Monitor/{k}" for k in rm.monitor_names]
-            + [f"Episode_Termination/{k}" for k in self.TERMINATION_CAUSES]
+            + [f"Episode_Termination/{k}" for k in self.TERMINATION_CAUSES] + list(gait.LOG_KEYS)
             + ["Sim/overflow_worlds", "Sim/solver_limit_worlds", "Sim/nonfinite_resets"])
         """Names of the values ``_log_finished_episodes`` returns (rsl-rl's ``extras["log"]``)."""
         self.extras: dict = {"log": {}}
@@ -143,6 +147,9 @@ class Go1Env(VecEnv):
         self.commands = torch.zeros(n, 3, **f32)
         self.feet_air_time = torch.zeros(n, 4, **f32)
         self.feet_air_time_at_touchdown = torch.zeros(n, 4, **f32)
+        self.feet_contact_time = torch.zeros(n, 4, **f32)
+        self.feet_last_air_time = torch.zeros(n, 4, **f32)
+        self.feet_last_contact_time = torch.zeros(n, 4, **f32)
         self.feet_first_contact = torch.zeros(n, 4, device=dev, dtype=torch.bool)
         self.last_foot_contact = torch.zeros(n, 4, device=dev, dtype=torch.bool)
         self.episode_length_buf = torch.zeros(n, device=dev, dtype=torch.long)
@@ -188,7 +195,12 @@ class Go1Env(VecEnv):
         self.feet_first_contact = (self.feet_air_time > 0.0) & contact_filt
         self.feet_air_time += self.dt
         self.feet_air_time_at_touchdown = self.feet_air_time * self.feet_first_contact
+        self.feet_last_air_time = torch.where(self.feet_first_contact, self.feet_air_time, self.feet_last_air_time)
         self.feet_air_time = self.feet_air_time * ~contact_filt
+        # stance phases, the same way: the duration of the last finished one is kept at lift-off
+        lift_off = ~contact_filt & (self.feet_contact_time > 0.0)
+        self.feet_last_contact_time = torch.where(lift_off, self.feet_contact_time, self.feet_last_contact_time)
+        self.feet_contact_time = torch.where(contact_filt, self.feet_contact_time + self.dt, 0.0)
 
     # ------------------------------------------------------------------------------------------------------------
     def get_observations(self) -> TensorDict:
@@ -242,6 +254,7 @@ class Go1Env(VecEnv):
         self.com_acc = (com_vel - self.com_vel) / self.dt
         self.com_vel, self.last_com = com_vel, self.com
         self._update_feet_air_time()
+        self.gait.update(self.foot_contact, self.commands, self.fault_active)
         self._check_termination()
         rewards = self.reward_manager.compute(self, valid=~self.blown_up)
         dones = self.terminated | self.time_outs
@@ -258,7 +271,7 @@ class Go1Env(VecEnv):
     def state_objects(self) -> list:
         """The objects whose tensor attributes are the env's state (a recorded step keeps them in fixed buffers;
         ``PersistentState(env.state_objects())`` also snapshots and loads a whole env, simulator views included)."""
-        return [self, self.reward_manager, self.faults, self.rigid_body, self.sim]
+        return [self, self.reward_manager, self.gait, self.faults, self.rigid_body, self.sim]
 
     def _new_step_graph(self, state: PersistentState) -> StepGraph:
         """The torch part of the step, to be recorded at its next call (``SimCfg.capture_env_step``)."""
@@ -303,7 +316,8 @@ class Go1Env(VecEnv):
             ((self.sim.overflow & SOLVER_LIMITS) != 0).sum(),
             self.nonfinite_resets,
         ]).float()
-        return torch.cat([self._ep_reward_means, self._ep_monitor_means, self._ep_termination_means, sim])
+        return torch.cat([self._ep_reward_means, self._ep_monitor_means, self._ep_termination_means,
+                          self.gait.finished(dones), sim])
 
     # ------------------------------------------------------------------------------------------------------------
     def reset(self, mask: torch.Tensor) -> None:
@@ -340,11 +354,15 @@ class Go1Env(VecEnv):
         self.actions = torch.where(m1, 0.0, self.actions)
         self.last_actions = torch.where(m1, 0.0, self.last_actions)
         self.feet_air_time = torch.where(m1, 0.0, self.feet_air_time)
+        self.feet_contact_time = torch.where(m1, 0.0, self.feet_contact_time)
+        self.feet_last_air_time = torch.where(m1, 0.0, self.feet_last_air_time)
+        self.feet_last_contact_time = torch.where(m1, 0.0, self.feet_last_contact_time)
         self.last_foot_contact = self.last_foot_contact & ~m1
         self.episode_length_buf = torch.where(mask, 0, self.episode_length_buf)
         self._just_reset = self._just_reset | mask
         self.reward_manager.episode_sums *= ~m1
         self.reward_manager.monitor_sums *= ~m1
+        self.gait.reset(mask)
         if self.faults is not None:
             self.faults.resample(mask)
         self.rigid_body.resample(mask)

@@ -5,7 +5,8 @@
 Each ``--variant NAME=TASK[:RUN]`` is evaluated with the protocols of :mod:`ftnet.evaluation` (RUN: a run name or
 path under ``--logdir``, default the latest run of the task). Writes ``OUT.json``
 (``{"variants": {NAME: {"FD_0.3", "FD_0.1", "SsR", "DynR", "FTL", "per_leg", ...}}, "protocol": {...}}``, rates in
-percent; ``per_leg``: SsR, DynR and FTL by the leg whose calf failed)
+percent; ``per_leg``: SsR, DynR and FTL by the leg whose calf failed; ``gait``: the healthy gait at 0.35 m/s,
+``{"duty": {FR, FL, RR, RL}, "load_n": {...}, "feet_in_use", "yaw_rate", ...}``)
 and ``OUT.md``. Given variants of both kinds, the Markdown holds two tables, as the paper reports them: Table II
 (the policy inputs compared under FT-Net's reward: every variant whose task uses the "ftnet" heuristic terms) and
 the heuristic benchmark of Sec. IV-E (the heuristic terms compared with FT-Net's E_theta / E_phi policy: every
@@ -25,7 +26,7 @@ from ftnet import cli
 from ftnet.evaluation import EvalCfg, evaluate, terrain_success
 
 QUICK = dict(fd_trials_per_leg=1, fd_timeout_s=1.0, ssr_trials=4, dyn_trials=4, onset_s=0.2, recovery_s=0.2,
-             hold_s=0.2, walk_s=0.4)
+             hold_s=0.2, walk_s=0.4, gait_worlds=2, gait_steps=20)
 
 
 def parse_variant(text: str) -> tuple[str, str, str | None]:
@@ -76,14 +77,21 @@ def terrain_table(results: dict[str, dict]) -> str:
 
 
 def markdown_table(results: dict[str, dict], title: str, note: bool = True) -> str:
-    head = ["variant", "FD alpha=0.3 [m]", "FD alpha=0.1 [m]", "SsR [%]", "DynR [%]", "FTL [%]"]
+    head = ["variant", "FD alpha=0.3 [m]", "FD alpha=0.1 [m]", "SsR [%]", "DynR [%]", "FTL [%]",
+            "healthy: feet in use, duty FR / FL / RR / RL"]
     rows = [f"| {' | '.join(head)} |", f"|{'---|' * len(head)}"]
     for name, r in results.items():
         rows.append(f"| {name} | {r['FD_0.3']:.3f} | {r['FD_0.1']:.3f} | {_rate(r, 'SsR')} | {_rate(r, 'DynR')} | "
-                    f"{_rate(r, 'FTL')} |")
+                    f"{_rate(r, 'FTL')} | {_gait(r)} |")
     text = ("\nRates: success % over the trials, with the 95 % Wilson interval in brackets "
             "(`ftnet.evaluation.wilson_interval`).\n") if note else ""
     return f"### {title}\n\n" + "\n".join(rows) + "\n" + text + terrain_table(results)
+
+
+def _gait(r: dict) -> str:
+    """``4: 0.52 / 0.55 / 0.49 / 0.51``: feet in use and the duty factors of the healthy gait."""
+    g = r.get("gait")
+    return f"{g['feet_in_use']}: " + " / ".join(f"{v:.2f}" for v in g["duty"].values()) if g else "-"
 
 
 def _rate(r: dict, key: str) -> str:

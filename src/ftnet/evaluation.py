@@ -24,6 +24,8 @@ paper's experiments break (Figs. 6, 7); trials cycle over the four legs.
 * DynR, dynamic recovery success rate [%]: the same while walking at ``speed``.
 * FTL, fault-tolerant locomotion success rate [%]: a DynR trial that, after recovering, walks ``walk_s`` (10 s)
   without falling at a mean forward speed of at least ``speed_share`` (50 %) of the command.
+* gait: the healthy robot at ``speed``, no fault: duty factor and load per foot, feet in use, yaw rate
+  (:func:`healthy_gait`; the paper's policy walks on four feet until a motor fails).
 """
 
 from __future__ import annotations
@@ -75,6 +77,10 @@ class EvalCfg:
     max_tilt: float = 0.6
     """...and tilt from vertical (rad) at most this."""
     joint_noise: float = 0.05
+    gait_worlds: int = 8
+    """Healthy gait (:func:`healthy_gait`): robots walking at ``speed``..."""
+    gait_steps: int = 500
+    """...for this many policy steps, the first 100 left out."""
     seed: int = 0
 
 
@@ -203,6 +209,48 @@ def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, 
     return {"recovered": recovered, "mean_speed": speed, "fell": fell}
 
 
+def healthy_gait(env, policy, cfg: EvalCfg, steps: int = 500, skip: int = 100) -> dict:
+    """The healthy gait at the walking command (``speed``, 0, 0): no fault, every world from the start pose; the
+    first ``skip`` policy steps (2 s) are left out. Per foot (:data:`ftnet.go1.LEGS`): the duty factor (share of
+    steps in contact, mean over the worlds), the mean normal load (N) and the mean height of the sphere's lowest
+    point (m); ``feet_in_use``, how many feet have a duty factor of at least :class:`ftnet.gait.GaitCfg`'s
+    ``min_duty`` (0.25), with ``feet_in_use_per_world``; the mean forward speed and yaw rate (rad/s), and each term
+    of the env's reward per second (w_i r_i). Definitions: :mod:`ftnet.gait`."""
+    from ftnet.gait import GaitCfg, feet_in_use
+
+    if env.faults is not None:
+        env.set_faults([])
+    start_trials(env, (cfg.speed, 0.0, 0.0))
+    rm = env.reward_manager
+    contact = torch.zeros(env.num_envs, 4, device=env.device)
+    force = torch.zeros_like(contact)
+    foot_z = torch.zeros_like(contact)
+    vx = torch.zeros(env.num_envs, device=env.device)
+    wz = torch.zeros_like(vx)
+    obs = env.get_observations()
+    with torch.inference_mode():
+        for k in range(steps):
+            obs, _, _, _ = env.step(policy(obs))
+            if k == skip - 1:
+                rm.episode_sums.zero_()
+            if k >= skip:
+                contact += env.foot_contact.float()
+                force += env.foot_force
+                foot_z += env.foot_pos[:, :, 2]
+                vx += env.base_lin_vel[:, 0]
+                wz += env.base_ang_vel[:, 2]
+    n = max(steps - skip, 1)
+    duty = contact / n
+    min_duty = GaitCfg().min_duty
+    legs = lambda x: dict(zip(go1.LEGS, x.mean(0).tolist()))  # noqa: E731
+    return {"cmd": [cfg.speed, 0.0, 0.0], "worlds": env.num_envs, "steps": steps, "skip": skip,
+            "duty": legs(duty), "load_n": legs(force / n), "foot_height_m": legs(foot_z / n),
+            "feet_in_use": int(feet_in_use(duty.mean(0), min_duty)),
+            "feet_in_use_per_world": feet_in_use(duty, min_duty).tolist(),
+            "mean_vx": (vx / n).mean().item(), "yaw_rate": (wz / n).mean().item(),
+            "reward_per_s": dict(zip(rm.names, (rm.episode_sums.mean(0) / (n * env.dt)).tolist()))}
+
+
 def evaluate(task, policy_factory, device: str, cfg: EvalCfg = EvalCfg()) -> dict:
     """All Table II metrics for one policy. ``policy_factory(env)`` returns the policy for an env."""
     out: dict = {}
@@ -224,6 +272,8 @@ def evaluate(task, policy_factory, device: str, cfg: EvalCfg = EvalCfg()) -> dic
     out["FTL"], out["FTL_ci95"] = rate_with_interval(ftl)
     out["DynR_mean_speed_after"] = dyn["mean_speed"].mean().item()
     out["per_leg"] = {"SsR": per_leg(ssr["recovered"]), "DynR": per_leg(dyn["recovered"]), "FTL": per_leg(ftl)}
+    env = make_eval_env(task, cfg.gait_worlds, device, cfg)
+    out["gait"] = healthy_gait(env, policy_factory(env), cfg, cfg.gait_steps, skip=min(100, cfg.gait_steps // 2))
     return out
 
 

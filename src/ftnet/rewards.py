@@ -114,6 +114,38 @@ def support_polygon_distance(env: Go1Env) -> torch.Tensor:
     return heuristics.support_polygon_distance(env.com[:, :2], env.foot_pos[..., :2], env.foot_contact)
 
 
+# Other forms of the same three ideas (not in Table I; the screening study of docs/reproduction.md compares them)
+@term
+def vhip_angle_deadzone(env: Go1Env) -> torch.Tensor:
+    """VHIP angle beyond a dead zone, max(theta - theta_0, 0) (Eq. 3; theta_0 = ``RewardsCfg.vhip_angle_deadzone``):
+    the sway of a normal gait goes unpenalised, a pendulum tipping away from its COP does not."""
+    return (heuristics.vhip_angle(env.com, env.cop) - env.cfg.rewards.vhip_angle_deadzone).clamp(min=0.0)
+
+
+@term
+def vhip_acceleration_abs(env: Go1Env) -> torch.Tensor:
+    """|theta_ddot| (Eq. 4) instead of its square: the rare large values of a fall weigh linearly."""
+    return heuristics.vhip_angular_acceleration(env.com, env.cop).abs()
+
+
+@term
+def support_polygon_distance_fault(env: Go1Env) -> torch.Tensor:
+    """Eqs. 5-6 while a motor fault is in force, 0 otherwise: the term then shapes only the faulty gait."""
+    return support_polygon_distance(env) * env.fault_active
+
+
+@term
+def feet_air_time_variance(env: Go1Env) -> torch.Tensor:
+    """Variance over the four feet of their air times plus that of their contact times, each the longer of the
+    last finished phase and the current one, clipped at ``RewardsCfg.feet_air_time_variance_clip`` (the same idea
+    as Isaac Lab's air-time variance penalty: a foot held up, or one that never lifts, stands out from the others;
+    with the current phase counted, a foot that never touches down is seen too)."""
+    clip = env.cfg.rewards.feet_air_time_variance_clip
+    air = torch.maximum(env.feet_last_air_time, env.feet_air_time).clamp(max=clip)
+    contact = torch.maximum(env.feet_last_contact_time, env.feet_contact_time).clamp(max=clip)
+    return air.var(dim=1, unbiased=False) + contact.var(dim=1, unbiased=False)
+
+
 @term
 def zmp_com_distance(env: Go1Env) -> torch.Tensor:
     """GCPO variant: ||ZMP - COM^proj|| (ZMP of the cart-table model, :func:`ftnet.heuristics.zmp`)."""
@@ -125,6 +157,22 @@ def zmp_com_distance(env: Go1Env) -> torch.Tensor:
 def fault_active(env: Go1Env) -> torch.Tensor:
     """ACDR variant: 1 while a motor fault is in force, else 0."""
     return env.fault_active.float()
+
+
+# --- weights by the paper's rule ------------------------------------------------------------------------------
+def weights_by_share(means: dict[str, float], tracking_per_s: float, share: float) -> dict[str, float]:
+    """Penalty weights set by Sec. III-A.1's rule, "based on their proportions to the major tracking terms": each
+    term k costs ``share`` of the tracking reward on a reference gait,
+
+        w_k = -share * tracking_per_s / mean(r_k),
+
+    with mean(r_k) the term's raw mean per policy step on that gait and ``tracking_per_s`` its tracking reward
+    (Table I's x,y and yaw terms, w_i r_i per second). E.g. a mean theta of 0.19 rad, tracking 1.44 per second and
+    a share of 5 %: w = -0.05 * 1.44 / 0.19 = -0.38."""
+    for k, m in means.items():
+        if not m or m <= 0.0:
+            raise ValueError(f"weights_by_share: term {k!r} needs a positive mean on the reference gait, got {m}")
+    return {k: -share * tracking_per_s / m for k, m in means.items()}
 
 
 # --- the manager -----------------------------------------------------------------------------------------------

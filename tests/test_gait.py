@@ -1,0 +1,86 @@
+"""Gait measurements (ftnet.gait, ftnet.evaluation.healthy_gait) against hand-made contact sequences and a scripted
+robot that holds one foot up."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from ftnet.gait import LOG_KEYS, GaitCounter, feet_in_use
+
+
+def trot(k: int) -> list[bool]:
+    """FR + RL on even steps, FL + RR on odd ones: every foot in contact half the time."""
+    return [k % 2 == 0, k % 2 == 1, k % 2 == 1, k % 2 == 0]
+
+
+def test_counter_against_a_hand_made_sequence():
+    """World 0 trots for 100 steps; world 1 trots with RR never down, and a fault is in force from step 80.
+    Healthy walking steps: 100 and 80. Pooled duty factors: FR (50 + 40) / 180 = 0.5, RR (50 + 0) / 180 = 5 / 18;
+    world 1 walks on three feet, so the lifted-foot share is 1 / 2."""
+    g = GaitCounter(2, torch.device("cpu"))
+    cmd = torch.tensor([[0.5, 0.0, 0.0], [0.3, 0.2, 0.0]])
+    for k in range(100):
+        c = torch.tensor([trot(k), trot(k)])
+        c[1, 2] = False
+        g.update(c, cmd, torch.tensor([False, k >= 80]))
+    assert g.steps.tolist() == [100.0, 80.0]
+    assert g.duty()[1].tolist() == pytest.approx([0.5, 0.5, 0.0, 0.5])
+    out = g.finished(torch.tensor([True, True]))
+    assert out.tolist() == pytest.approx([0.5, 0.5, 5 / 18, 0.5, 0.5])
+    assert len(LOG_KEYS) == 5 and LOG_KEYS[2] == "Gait/duty_RR"
+    # no episode ends: the last values stay; a reset world starts from zero
+    assert g.finished(torch.tensor([False, False])).tolist() == pytest.approx([0.5, 0.5, 5 / 18, 0.5, 0.5])
+    g.reset(torch.tensor([False, True]))
+    assert g.steps.tolist() == [100.0, 0.0] and g.contact_steps[1].sum() == 0.0
+
+
+def test_standing_and_short_episodes_do_not_count():
+    """A standing command (planar norm below 0.1 m/s) is not walking; an episode of fewer than 50 walking steps
+    gives duty factors but no lifted-foot verdict."""
+    g = GaitCounter(1, torch.device("cpu"))
+    for k in range(30):
+        g.update(torch.tensor([trot(k)]), torch.tensor([[0.05, 0.0, 0.5]]), torch.tensor([False]))
+    assert g.steps.item() == 0.0
+    for k in range(30):
+        g.update(torch.tensor([[True, True, False, True]]), torch.tensor([[0.4, 0.0, 0.0]]), torch.tensor([False]))
+    out = g.finished(torch.tensor([True]))
+    assert out[:4].tolist() == pytest.approx([1.0, 1.0, 0.0, 1.0])
+    assert out[4].item() == 0.0  # 30 < 50 steps: not judged
+
+
+def test_feet_in_use_threshold():
+    assert feet_in_use(torch.tensor([[0.5, 0.5, 0.25, 0.24], [0.6, 0.6, 0.6, 0.6]])).tolist() == [3, 4]
+
+
+def test_env_logs_gait(env):
+    """The env's finished-episode log carries the five Gait/ values."""
+    _, _, _, extras = env.step(torch.zeros(env.num_envs, 12))
+    assert set(LOG_KEYS) <= set(extras["log"])
+
+
+def _tripod_action(n: int) -> torch.Tensor:
+    """RR folded up (thigh 0.3, calf -2.8 rad) and FL's calf bent to -2.0 rad, so the trunk rests on FR, FL and
+    RL (joint targets q_d = q_default + 0.25 a; defaults thigh 1.0, calf -1.5)."""
+    a = torch.zeros(n, 12)
+    a[:, 7] = (0.3 - 1.0) / 0.25
+    a[:, 8] = (-2.8 + 1.5) / 0.25
+    a[:, 5] = (-2.0 + 1.5) / 0.25
+    return a
+
+
+def test_healthy_gait_reports_a_held_up_foot(flat_task):
+    """A scripted robot standing on three feet: RR's duty factor 0, the others in contact throughout, three feet in
+    use; holding the default pose instead, all four."""
+    from ftnet.evaluation import EvalCfg, healthy_gait, make_eval_env
+
+    cfg = EvalCfg()
+    env = make_eval_env(flat_task, 2, "cpu", cfg)
+    g = healthy_gait(env, lambda obs: _tripod_action(2), cfg, steps=200, skip=100)
+    assert g["duty"]["RR"] == 0.0 and g["load_n"]["RR"] == 0.0
+    assert min(g["duty"][leg] for leg in ("FR", "FL", "RL")) > 0.9
+    assert g["feet_in_use"] == 3 and g["feet_in_use_per_world"] == [3, 3]
+    # the three loaded feet carry the robot's weight, m g = 12.74 * 9.81 = 125 N
+    assert sum(g["load_n"].values()) == pytest.approx(125.0, rel=0.05)
+    g = healthy_gait(env, lambda obs: torch.zeros(2, 12), cfg, steps=150, skip=100)
+    assert g["feet_in_use"] == 4 and all(v == 1.0 for v in g["duty"].values())
