@@ -3,6 +3,7 @@
     python play.py --task go1_flat                                   # latest run, last checkpoint
     python play.py --task go1_flat --load_run <run> --cmd 0.5,0,0 --steps 500 --json out.json --video out.mp4
     python play.py --task go1_ft --cmd 0.35,0,0 --steps 1000 --fault FR_calf=0.0@10
+    python play.py --load_run pretrained/go1_ft --cmd 0.35,0,0 --fault FR_calf=0.0@4 --plot out/   # a committed policy
 
 Observation noise is off. ``--json`` writes one record per policy step for world 0 (torques as applied by the
 simulator); ``--video`` renders world 0 offscreen with MuJoCo's Renderer (needs an OpenGL backend: MUJOCO_GL=egl or
@@ -54,6 +55,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="FT-Net policies: write E_phi + pi as DIR/policy.pt (TorchScript) and DIR/policy.onnx")
     p.add_argument("--plot", default=None, metavar="DIR",
                    help="write DIR/velocity.png (Fig. 6 style) and DIR/gait.png (Fig. 7 style) for world 0")
+    p.add_argument("--verbose", action="store_true", help="print rsl-rl's model summary")
     p.add_argument("--fault", action="append", default=[], metavar="JOINT=ALPHA[@SECONDS]",
                    help="motor fault, e.g. FR_calf=0.0@2.5 (alpha 0 from t = 2.5 s); repeatable; "
                         "FR_calf=0.2 acts from t = 0")
@@ -101,7 +103,6 @@ def _render(video, env, camera) -> None:
 
 def main(argv: list[str] | None = None) -> dict:
     args = parse_args(argv)
-    task = cli.resolve_task(args.task)
     device = cli.resolve_device(args.device)
     num_envs = args.num_envs if args.num_envs is not None else 1
     if num_envs < 1:
@@ -115,7 +116,7 @@ def main(argv: list[str] | None = None) -> dict:
             faults.append(parse_fault_spec(text))
         except ValueError as e:
             cli.fail(f"--fault: {e}")
-    ckpt = cli.resolve_checkpoint(cli.resolve_run(args.load_run, cli.experiment_dir(args.logdir, task)), args.checkpoint)
+    task, ckpt = cli.task_and_checkpoint(args.task, args.load_run, args.logdir, args.checkpoint)
 
     import torch
     from ftnet.env import Go1Env
@@ -130,7 +131,7 @@ def main(argv: list[str] | None = None) -> dict:
         env_cfg = dataclasses.replace(env_cfg, faults=dataclasses.replace(env_cfg.faults, enabled=True))
     env = Go1Env(env_cfg, device)
     try:
-        runner, policy = load_policy(env, task, ckpt, device, args.latent)
+        runner, policy = load_policy(env, task, ckpt, device, args.latent, verbose=args.verbose)
     except CheckpointError as e:
         cli.fail(str(e))
     if args.export:

@@ -196,7 +196,11 @@ def main(argv: list[str] | None = None) -> dict:
                 tar.add(log_path(args.logdir, row, seed), f"{name}/train.log")
             (Path(tmp) / f"{name}_curve.json").write_text(json.dumps(curve, separators=(",", ":")))
             tar.add(Path(tmp) / f"{name}_curve.json", f"{name}/curve.json")
-    out = {"num_envs": args.num_envs, "iterations": args.iterations, "seconds": round(time.monotonic() - t0, 1),
+    import torch
+
+    out = {"card": torch.cuda.get_device_name(0) if torch.cuda.is_available() else "cpu",
+           "date": time.strftime("%Y-%m-%d"), "command": shlex.join([Path(sys.argv[0]).name, *(argv or sys.argv[1:])]),
+           "num_envs": args.num_envs, "iterations": args.iterations, "seconds": round(time.monotonic() - t0, 1),
            "runs": records}
     args.out.with_suffix(".json").write_text(json.dumps(out, indent=1))
     keys = [f"Gait/duty_{leg}" for leg in ("FR", "FL", "RR", "RL")] + ["Gait/lifted_foot_share",

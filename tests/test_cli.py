@@ -52,6 +52,28 @@ def test_play_loads_the_run_and_writes_json(run_dir, tmp_path):
     assert len(data["records"]) == 5
 
 
+def test_play_reads_the_task_from_a_checkpoint_directory(run_dir, capsys):
+    """--load_run DIR without --task: the checkpoint's task (go1_flat here); the rsl-rl model printout only with
+    --verbose."""
+    summary = play.main(["--load_run", str(run_dir), "--steps", "2", "--device", "cpu"])
+    assert summary["steps"] == 2 and summary["checkpoint"].endswith("model_1.pt")
+    assert "Actor Model" not in capsys.readouterr().out
+    play.main(["--load_run", str(run_dir), "--steps", "1", "--device", "cpu", "--verbose"])
+    assert "Actor Model" in capsys.readouterr().out
+
+
+def test_reward_weights_from_the_command_line(tmp_path):
+    """--reward TERM=WEIGHT sets w_i in the resolved config; an unknown term or a malformed value exits 2."""
+    d = train.main(["--task", "go1_flat", "--num_envs", "2", "--max_iterations", "1", "--device", "cpu",
+                    "--logdir", str(tmp_path), "--reward", "feet_air_time=0", "--reward", "vhip_angle=-0.5"])
+    weights = json.loads((d / "config.json").read_text())["env"]["rewards"]["weights"]
+    assert weights["feet_air_time"] == 0.0 and weights["vhip_angle"] == -0.5
+    r = _run("train.py", "--reward", "no_such_term=1", "--device", "cpu", "--logdir", str(tmp_path))
+    assert r.returncode == 2 and "unknown reward term 'no_such_term'" in r.stderr
+    r = _run("train.py", "--reward", "vhip_angle", "--device", "cpu", "--logdir", str(tmp_path))
+    assert r.returncode == 2 and "TERM=WEIGHT" in r.stderr
+
+
 def test_resume_continues_after_the_saved_iteration(run_dir):
     d = train.main(["--task", "go1_flat", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu",
                     "--logdir", str(run_dir.parents[1]), "--resume", "--load_run", run_dir.name, "--run_name", "r"])

@@ -119,16 +119,13 @@ def integrated_gradients(adaptor: nn.Module, history: torch.Tensor, steps: int =
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     cli.add_common_args(p)
-    p.set_defaults(task="go1_ft")
     p.add_argument("--steps", type=int, default=500)
     p.add_argument("--onset_s", type=float, default=2.0, help="Fig. 5: failure onset within the trace (s)")
     p.add_argument("--out", required=True)
     args = p.parse_args(argv)
-    task = cli.resolve_task(args.task)
+    task, ckpt = cli.task_and_checkpoint(args.task, args.load_run, args.logdir, args.checkpoint, default_task="go1_ft")
     device = cli.resolve_device(args.device)
     cli.setup_torch(device)
-    ckpt = cli.resolve_checkpoint(cli.resolve_run(args.load_run, cli.experiment_dir(args.logdir, task)),
-                                  args.checkpoint)
     from ftnet.plots import _pyplot
     from ftnet.runner import CheckpointError, load_policy
 

@@ -60,7 +60,9 @@ def fail(message: str) -> "NoReturn":  # noqa: F821
 
 
 def add_common_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--task", default="go1_flat", help="task name, a module in tasks/ (default: go1_flat)")
+    p.add_argument("--task", default=None,
+                   help="task name, a module in tasks/ (default: go1_flat; with --load_run DIR, the task the "
+                        "checkpoint was trained on)")
     p.add_argument("--num_envs", type=int, default=None, help="number of parallel worlds")
     p.add_argument("--seed", type=int, default=None, help="random seed (default: the task's)")
     p.add_argument("--device", default=None, help="torch/warp device: cuda:0 when available, else cpu")
@@ -160,6 +162,31 @@ def resolve_checkpoint(run_dir: Path, checkpoint: int) -> Path:
         its = ", ".join(str(checkpoint_iteration(m)) for m in models)
         fail(f"checkpoint {path} not found; iterations there: {its}")
     return path
+
+
+def checkpoint_task(path: Path) -> str | None:
+    """The task a checkpoint was trained on (its "task" entry), or None."""
+    try:
+        loaded = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as e:  # a truncated or foreign file: say which
+        fail(f"{path} is not a readable checkpoint ({type(e).__name__}: {e})")
+    return loaded.get("task") if isinstance(loaded, dict) else None
+
+
+def task_and_checkpoint(task_name: str | None, load_run: str | None, logdir: str, checkpoint: int,
+                        default_task: str = "go1_flat") -> tuple[TaskCfg, Path]:
+    """The task and checkpoint that play and evaluation load. ``load_run`` is a run name or 'latest' under
+    ``logdir`` (the task's experiment), or a directory such as ``pretrained/go1_ft``; given a directory and no
+    ``task_name``, the task is the one its checkpoint was trained on. A task that does not match the checkpoint's
+    is refused later, when the checkpoint is loaded (exit 2)."""
+    if task_name is None and load_run is not None and Path(load_run).is_dir():
+        ckpt = resolve_checkpoint(Path(load_run), checkpoint)
+        trained_on = checkpoint_task(ckpt)
+        if trained_on is None:
+            fail(f"{ckpt} does not name its task; give --task")
+        return resolve_task(trained_on), ckpt
+    task = resolve_task(task_name or default_task)
+    return task, resolve_checkpoint(resolve_run(load_run, experiment_dir(logdir, task)), checkpoint)
 
 
 def write_json(path: str | None, out: dict) -> None:

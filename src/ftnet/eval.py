@@ -1,8 +1,9 @@
 """From checkpoints to Table II: ``python -m ftnet.eval``.
 
     python -m ftnet.eval --variant ftnet=go1_ft --variant drparam=go1_ft_drparam:RUN --out docs/results/table2
+    python -m ftnet.eval --variant ftnet=pretrained/go1_ft --out /tmp/go1_ft --quick
 
-Each ``--variant NAME=TASK[:RUN]`` is evaluated with the protocols of :mod:`ftnet.evaluation` (RUN: a run name or
+Each ``--variant NAME=TASK[:RUN]`` (or ``NAME=DIR``, a directory of checkpoints) is evaluated with the protocols of :mod:`ftnet.evaluation` (RUN: a run name or
 path under ``--logdir``, default the latest run of the task). Writes ``OUT.json``
 (``{"variants": {NAME: {"FD_0.3", "FD_0.1", "SsR", "DynR", "FTL", "per_leg", ...}}, "protocol": {...}}``, rates in
 percent; ``per_leg``: SsR, DynR and FTL by the leg whose calf failed; ``gait``: the healthy gait at 0.35 m/s,
@@ -29,10 +30,14 @@ QUICK = dict(fd_trials_per_leg=1, fd_timeout_s=1.0, ssr_trials=4, dyn_trials=4, 
              hold_s=0.2, walk_s=0.4, gait_worlds=2, gait_steps=20)
 
 
-def parse_variant(text: str) -> tuple[str, str, str | None]:
+def parse_variant(text: str) -> tuple[str, str | None, str | None]:
+    """``NAME=TASK[:RUN]`` -> (NAME, TASK, RUN); ``NAME=DIR`` (a directory, e.g. pretrained/go1_ft) -> (NAME, None,
+    DIR): the task is then the one the checkpoint was trained on."""
     if "=" not in text:
-        cli.fail(f"--variant must be NAME=TASK[:RUN], got {text!r}")
+        cli.fail(f"--variant must be NAME=TASK[:RUN] or NAME=DIR, got {text!r}")
     name, rest = text.split("=", 1)
+    if ":" not in rest and Path(rest).is_dir():
+        return name, None, rest
     task, _, run = rest.partition(":")
     return name, task, run or None
 
@@ -102,7 +107,9 @@ def _rate(r: dict, key: str) -> str:
 
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--variant", action="append", required=True, metavar="NAME=TASK[:RUN]")
+    p.add_argument("--variant", action="append", required=True, metavar="NAME=TASK[:RUN]|NAME=DIR",
+                   help="a policy to evaluate: a task and its run under --logdir (default the latest), or a "
+                        "directory of checkpoints such as pretrained/go1_ft (the task read from the checkpoint)")
     p.add_argument("--logdir", default="logs")
     p.add_argument("--checkpoint", type=int, default=-1)
     p.add_argument("--device", default=None)
@@ -110,6 +117,7 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--out", required=True, help="output path without extension (.json and .md are written)")
     p.add_argument("--title", default="Table II (simulation)")
     p.add_argument("--quick", action="store_true", help="tiny protocols, for smoke tests only")
+    p.add_argument("--verbose", action="store_true", help="print rsl-rl's model summary for each policy")
     p.add_argument("--terrains", nargs="*", default=None, metavar="KIND",
                    help="also Fig. 8: DynR / FTL on these terrains (default none; e.g. slope cobble steps)")
     p.add_argument("--heading_gain", type=float, default=0.0,
@@ -126,8 +134,7 @@ def main(argv: list[str] | None = None) -> dict:
     variants = [parse_variant(v) for v in args.variant]
     resolved = []
     for name, task_name, run in variants:  # check everything before the long part
-        task = cli.resolve_task(task_name)
-        ckpt = cli.resolve_checkpoint(cli.resolve_run(run, cli.experiment_dir(args.logdir, task)), args.checkpoint)
+        task, ckpt = cli.task_and_checkpoint(task_name, run, args.logdir, args.checkpoint)
         resolved.append((name, task, ckpt))
 
     from ftnet.runner import CheckpointError, load_policy
@@ -136,7 +143,7 @@ def main(argv: list[str] | None = None) -> dict:
     for name, task, ckpt in resolved:
         def factory(env, task=task, ckpt=ckpt):
             try:
-                return load_policy(env, task, ckpt, device, args.latent)[1]
+                return load_policy(env, task, ckpt, device, args.latent, verbose=args.verbose)[1]
             except CheckpointError as e:
                 cli.fail(str(e))
 

@@ -353,13 +353,19 @@ def policy_checkpoint(src: str | Path, dst: str | Path, critic: bool = True) -> 
     return dst
 
 
-def load_policy(env, task, checkpoint: str | Path, device: str, latent: str = "adaptor"):
+def load_policy(env, task, checkpoint: str | Path, device: str, latent: str = "adaptor", verbose: bool = False):
     """An FTNetRunner holding the checkpoint's policy for ``env``, and its deterministic inference policy.
 
-    FT-Net actors use ``latent`` ("adaptor": E_phi, deployable; "encoder": E_theta). Raises CheckpointError.
+    FT-Net actors use ``latent`` ("adaptor": E_phi, deployable; "encoder": E_theta). rsl-rl's printout of the
+    models and observation sets is shown only when ``verbose``. Raises CheckpointError.
     """
-    runner = FTNetRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device, task_name=task.name)
-    runner.load(str(checkpoint), map_location=device)
+    import contextlib
+    import io
+
+    quiet = contextlib.nullcontext() if verbose else contextlib.redirect_stdout(io.StringIO())
+    with quiet:
+        runner = FTNetRunner(env, task.train.to_rsl_rl(), log_dir=None, device=device, task_name=task.name)
+        runner.load(str(checkpoint), map_location=device)
     if runner.is_ftnet:
         runner.set_latent(latent)
     return runner, runner.get_inference_policy(device)
