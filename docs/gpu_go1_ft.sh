@@ -21,7 +21,7 @@
 #   restore:FILE unpack a run tarball that trainpar packed ($OUT/run_TASK_gpu.tar.gz, brought back and carried in again,
 #                e.g. .devpack/run_go1_ft_gcpo_gpu.tar.gz) into $RUNS, so that the next train:TASK resumes it
 #   adapt:TASK   the adaptor phase alone (ADAPT_ITERS, default 150) on the checkpoint run FROM (a directory), e.g.
-#                FROM=docs/results/go1_ft_h100_197M: what a full training's last 150 iterations do; packs the new run
+#                FROM=pretrained/go1_ft: what a full training's last 150 iterations do; packs the new run
 #                into $OUT/adapt_TASK_gpu.tar.gz
 #   play:TASK    20 s at 0.35 m/s with FR_calf alpha = 0 at 10 s; TASK.json (summary, play, learning curve of all
 #                chunks) and the last checkpoint TASK_model.pt into $OUT

@@ -1,6 +1,6 @@
 """Does a policy turn because of the fault, or always? The FD protocol with its yaw rates, also without a fault.
 
-    python scripts/fd_yaw.py --task go1_ft --checkpoint docs/results/go1_ft_h100_197M/model_1149.pt \
+    python scripts/fd_yaw.py --task go1_ft --checkpoint pretrained/go1_ft/model_1149.pt \
         [--alphas 0.3 0.1 1.0] [--latent adaptor|encoder] [--json out.json]
 
 Runs Table II's FD protocol (``ftnet.evaluation.final_deviation``: 5 trials per calf, 0.35 m/s, yaw-rate command 0,

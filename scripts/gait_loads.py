@@ -1,6 +1,6 @@
 """Which legs a policy walks on: duty factor and mean normal load per foot, healthy robot, fixed command.
 
-    python scripts/gait_loads.py --task go1_ft --checkpoint docs/results/go1_ft_h100_197M/model_1149.pt \
+    python scripts/gait_loads.py --task go1_ft --checkpoint pretrained/go1_ft/model_1149.pt \
         [--latent encoder|adaptor] [--env_task TASK] [--cmd 0.35,0,0] [--worlds 8] [--steps 500] [--json out.json]
 
 :func:`ftnet.evaluation.healthy_gait` (what ``python -m ftnet.eval`` reports as ``gait``) in the evaluation env of

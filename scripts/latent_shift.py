@@ -1,6 +1,6 @@
 """How far a fault moves the privileged encoder's latent: ||E_theta(mu_fault) - E_theta(mu_normal)|| per fault.
 
-    python scripts/latent_shift.py --task go1_ft --checkpoint docs/results/go1_ft_h100_197M/model_1149.pt [--json P]
+    python scripts/latent_shift.py --task go1_ft --checkpoint pretrained/go1_ft/model_1149.pt [--json P]
 
 mu is the env's privileged observation of the nominal robot (the evaluation env of ``ftnet.evaluation``: no
 randomisation, flat ground) standing at its start pose, with one scripted fault in force: each leg's calf and

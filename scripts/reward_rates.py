@@ -1,6 +1,6 @@
 """Which policy does a task's training objective prefer? Each reward term's rate in the task's training env.
 
-    python scripts/reward_rates.py --task go1_ft --checkpoint docs/results/go1_ft_h100_197M/model_999.pt \
+    python scripts/reward_rates.py --task go1_ft --checkpoint pretrained/go1_ft/model_999.pt \
         [--latent encoder|adaptor] [--env_task TASK] [--reward TERM=WEIGHT ...] [--worlds 64] [--steps 1000] \
         [--seed 1] [--json out.json]
 

@@ -40,7 +40,7 @@ HEURISTIC_TERMS = ("vhip_angle", "vhip_acceleration", "support_polygon_distance"
 OFF = {t: 0.0 for t in HEURISTIC_TERMS}
 
 REFERENCE_GAIT = {
-    # go1_ft_noheur's four-foot policy (docs/results/go1_ft_noheur_h100_197M/model_999.pt, E_theta latent) in
+    # go1_ft_noheur's four-foot policy (pretrained/go1_ft_noheur/model_999.pt, E_theta latent) in
     # go1_ft's training env, healthy steps: the raw mean of each term per policy step and the tracking reward per
     # second (lin + ang, Table I's weights), from scripts/reward_rates.py (docs/results/reward_rates.json, and
     # docs/results/heuristic_calibration.json for the other forms; CPU, 96 worlds x 1000 steps, seed 1). The

@@ -117,6 +117,9 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--out", required=True, help="output path without extension (.json and .md are written)")
     p.add_argument("--title", default="Table II (simulation)")
     p.add_argument("--quick", action="store_true", help="tiny protocols, for smoke tests only")
+    p.add_argument("--trials", type=int, default=None, metavar="N",
+                   help="SsR, DynR and FTL over N trials each (default 64, a multiple of 4: the legs take turns) "
+                        "and FD over N / 16 per leg (at least 1): a quick look takes --trials 8")
     p.add_argument("--verbose", action="store_true", help="print rsl-rl's model summary for each policy")
     p.add_argument("--terrains", nargs="*", default=None, metavar="KIND",
                    help="also Fig. 8: DynR / FTL on these terrains (default none; e.g. slope cobble steps)")
@@ -130,7 +133,11 @@ def main(argv: list[str] | None = None) -> dict:
     device = cli.resolve_device(args.device)
     cli.setup_torch(device)
     options = dict(heading_gain=args.heading_gain, onset_spread_s=args.onset_spread_s)
-    cfg = EvalCfg(**QUICK, **options) if args.quick else EvalCfg(**options)
+    if args.trials is not None:
+        if args.trials < 4 or args.trials % 4:
+            cli.fail(f"--trials must be a positive multiple of 4 (one trial per leg in turn), got {args.trials}")
+        options.update(ssr_trials=args.trials, dyn_trials=args.trials, fd_trials_per_leg=max(1, args.trials // 16))
+    cfg = EvalCfg(**{**QUICK, **options}) if args.quick else EvalCfg(**options)
     variants = [parse_variant(v) for v in args.variant]
     resolved = []
     for name, task_name, run in variants:  # check everything before the long part
