@@ -56,6 +56,24 @@ def test_fallen_robot_never_recovers(eval_env):
     assert torch.all(eval_env.base_height < SMALL.min_height)
 
 
+def test_recovery_trials_show_each_step_to_an_observer(eval_env):
+    """``observe(k, obs, fell)`` sees, after every step k, the very observation the policy chose that step's action
+    from, and the fallen worlds so far; the trial spans onset + recovery window + walk, (0.5 + 1.0 + 1.0) / 0.02 =
+    125 steps."""
+    seen_by_policy, seen_by_observer = [], []
+
+    def policy(obs):
+        seen_by_policy.append(obs)
+        return torch.zeros(eval_env.num_envs, 12)
+
+    dyn = recovery_trials(eval_env, policy, (0.0, 0.0, 0.0), SMALL, SMALL.walk_s,
+                          observe=lambda k, obs, fell: seen_by_observer.append((k, obs, fell.clone())))
+    assert [k for k, _, _ in seen_by_observer] == list(range(1, 126))
+    assert all(a is b for a, (_, b, _) in zip(seen_by_policy, seen_by_observer))
+    assert not seen_by_observer[-1][2].any() and not dyn["fell"].any()  # standing on three calves: nobody falls
+    assert dyn["onset"].tolist() == [25] * 4 and dyn["window_end"].tolist() == [75] * 4
+
+
 def test_each_trial_breaks_a_calf_of_its_leg(eval_env):
     recovery_trials(eval_env, still(eval_env), (0.0, 0.0, 0.0), SMALL, 0.0)
     s = eval_env.motor_strength

@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import sys
 from datetime import date
 from pathlib import Path
 
@@ -64,7 +65,7 @@ def table_groups(tasks: dict[str, object], title: str) -> list[tuple[str, list[s
     bench = [n for n in names if policy_architecture(tasks[n]) == "ftnet"]
     if len({tasks[n].env.rewards.heuristics for n in bench}) < 2:
         return [(title, names)]
-    main = [n for n in names if n not in bench or tasks[n].env.rewards.heuristics == "ftnet"]
+    main = [n for n in names if n not in bench or tasks[n].env.rewards.heuristics in ("ftnet", "ftnet_paper")]
     return ([(title, main)] if main else []) + [(HEURISTIC_BENCHMARK_TITLE, bench)]
 
 
@@ -165,7 +166,8 @@ def main(argv: list[str] | None = None) -> dict:
 
     card = torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu"
     groups = table_groups({name: task for name, task, _ in resolved}, args.title)
-    out = {"date": date.today().isoformat(), "device": device, "card": card, "latent": args.latent,
+    command = "python -m ftnet.eval " + " ".join(argv if argv is not None else sys.argv[1:])
+    out = {"date": date.today().isoformat(), "device": device, "card": card, "command": command, "latent": args.latent,
            "protocol": dataclasses.asdict(cfg), "variants": results, "tables": dict(groups)}
     path = Path(args.out)
     path.parent.mkdir(parents=True, exist_ok=True)

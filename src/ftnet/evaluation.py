@@ -178,10 +178,13 @@ def final_deviation(env, policy, alpha: float, cfg: EvalCfg) -> dict:
             "mean_abs_yaw_rate": yaw_rate.abs().mean().item(), "yaw_rate_per_trial": yaw_rate.tolist()}
 
 
-def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, walk_s: float) -> dict:
+def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, walk_s: float,
+                    observe=None) -> dict:
     """Complete failure (alpha = 0) at ``onset_s``; per world: recovered (upright within ``recovery_s``, never
     fell, and upright at every step after the recovery window) and, over the ``walk_s`` after the recovery
-    window, the mean forward speed."""
+    window, the mean forward speed. Returns also ``onset`` and ``window_end`` (steps, per world).
+    ``observe(k, obs, fell)``, if given, is called after step k with the observation that chose its action and
+    which worlds have fallen so far (e.g. to trace the latents through the trials)."""
     onset = _script_calf_faults(env, 0.0, cfg.onset_s, cfg.onset_spread_s)
     start_trials(env, cmd)
     n, dt = env.num_envs, env.dt
@@ -196,8 +199,11 @@ def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, 
     cos_tilt = math.cos(cfg.max_tilt)
     with torch.inference_mode():
         for k in range(1, total + 1):
+            chose = obs
             obs, _, dones, extras = env.step(policy(obs))
             fell |= dones & ~extras["time_outs"] & (k <= walk_end)  # a world's trial ends at its walk_end
+            if observe is not None:
+                observe(k, chose, fell)
             upright = (env.base_height >= cfg.min_height) & (-env.projected_gravity[:, 2] >= cos_tilt)
             in_window = (onset <= k) & (k <= window_end)
             got_up |= in_window & upright & ~fell
@@ -206,7 +212,7 @@ def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, 
             stayed_up &= upright | ~after
     recovered = got_up & ~fell & stayed_up
     speed = dist / max(walk_s, dt)
-    return {"recovered": recovered, "mean_speed": speed, "fell": fell}
+    return {"recovered": recovered, "mean_speed": speed, "fell": fell, "onset": onset, "window_end": window_end}
 
 
 def healthy_gait(env, policy, cfg: EvalCfg, steps: int = 500, skip: int = 100) -> dict:

@@ -12,7 +12,7 @@ does). Regressed only on rollouts that E_theta drives, E_phi never sees the stat
 the deployed policy drifts there (measured on go1_ft at 197 M steps: healthy walking at 0.057 m/s with E_phi
 against 0.315 m/s with E_theta; docs/results/go1_ft.json). A short phase on E_phi-driven rollouts of the
 frozen policy (DAgger-style) closes that gap: 150 iterations x 8192 worlds on that checkpoint (H100) give 0.314
-m/s healthy and lift DynR / FTL from 48 / 45 % to 73 / 72 % (docs/results/table2.md).
+m/s healthy and lift DynR / FTL from 48 / 45 % to 73 / 72 % (docs/reproduction.md, Sec. III-C).
 
 Which latent drives the rollouts is ``rollout_latent``: "encoder" (the paper: E_phi is used at deployment),
 "adaptor", or "schedule" (the share of rollout samples driven by E_phi grows linearly from 0 to 1 between the

@@ -2,7 +2,7 @@
 
 The paper trains without it. ftnet offers it (``TrainCfg.symmetry``) because a policy trained on go1_ft at the
 paper's budget walks on three legs after a front-left, rear-right or rear-left calf failure and never after a
-front-right one, even when told the failure exactly (``docs/results/table2.md``): its gait is not mirror
+front-right one, even when told the failure exactly (``docs/reproduction.md``, Table II): its gait is not mirror
 symmetric, though the robot is. With every mini-batch doubled by its mirror image (Mittal et al., ICRA 2024, as
 implemented by rsl-rl's ``Symmetry`` extension), what the policy learns for FL it learns for FR.
 
