@@ -161,8 +161,9 @@ class RewardsCfg:
     feet_air_time_variance_clip: float = 0.5
     """Air and contact times are clipped at this (s) in ``feet_air_time_variance``."""
     heuristics: str = "none"
-    """Heuristic terms added to ``weights``: "ftnet" (VHIP angle, VHIP acceleration, support polygon; Table I),
-    "none" (the baseline), "gcpo" (||ZMP - COM||) or "acdr" (constant penalty under a fault); Sec. IV-E."""
+    """Heuristic terms added to ``weights``: "ftnet" (go1_ft's: VHIP angle, VHIP acceleration, support polygon, now
+    Table I's weights), "ftnet_paper" (Table I exactly as printed, go1_ft_paper), "none" (the baseline), "gcpo"
+    (||ZMP - COM||) or "acdr" (constant penalty under a fault); Sec. IV-E."""
 
     monitor: tuple[str, ...] = ("vhip_angle", "vhip_acceleration", "support_polygon_distance")
     """Terms computed and logged unweighted (``Episode_Monitor/<term>``, the per-step mean over each episode)

@@ -1,0 +1,70 @@
+"""scripts/screen.py: the study's rows and the resume arithmetic of its chunks, against hand-worked numbers."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+
+
+@pytest.fixture(scope="module")
+def screen():
+    from conftest import load_script
+
+    return load_script("screen")
+
+
+def test_share_rows_follow_the_papers_rule(screen):
+    """5 % of the reference gait's tracking (1.443 per second) over each term's mean: theta 0.1894 rad gives
+    -0.05 * 1.443 / 0.1894 = -0.3809; theta_ddot^2 37.87 gives -0.001905; the support polygon 0.0792 m, -0.9110."""
+    task, w = screen.ROWS["share5"]
+    assert task == "go1_ft_paper"
+    assert w == pytest.approx({"vhip_angle": -0.38094, "vhip_acceleration": -0.0019052,
+                               "support_polygon_distance": -0.91098}, rel=1e-4)
+    _, forms = screen.ROWS["share5_forms"]
+    assert forms["vhip_angle"] == forms["vhip_acceleration"] == forms["support_polygon_distance"] == 0.0
+    assert forms["vhip_acceleration_abs"] == pytest.approx(-0.05 * 1.443 / 5.210)
+    assert screen.ROWS["paper"] == ("go1_ft_paper", {})
+
+
+def test_chunks_resume_towards_the_iteration_budget(screen, tmp_path):
+    """A run saved at iteration 249 of 500 resumes for 500 - 249 - 1 = 250 more; at 499 it is done."""
+    args = SimpleNamespace(num_envs=64, logdir=tmp_path, save_interval=50, train_args="--device cpu", iterations=500)
+    assert screen.train_command("go1_ft_paper", {}, "paper", 1, args, [])[-2:] == ["--max_iterations", "500"]
+    run = tmp_path / "go1_ft_paper" / "2026-12-18_00-00-00_paper_s1"
+    run.mkdir(parents=True)
+    for it in (199, 249):
+        (run / f"model_{it}.pt").write_bytes(b"")
+    dirs = screen.run_dirs(tmp_path, SimpleNamespace(train=SimpleNamespace(experiment_name="go1_ft_paper")), "paper", 1)
+    assert dirs == [run]
+    cmd = screen.train_command("go1_ft_paper", {"vhip_acceleration": 0.0}, "paper", 1, args, dirs)
+    assert cmd[-7:] == ["--resume", "--load_run", str(run), "--checkpoint", "249", "--max_iterations", "250"]
+    assert "--reward=vhip_acceleration=0" in cmd and "--run_name" in cmd
+    (run / "model_499.pt").write_bytes(b"")
+    assert screen.train_command("go1_ft_paper", {}, "paper", 1, args, dirs) is None
+
+
+def test_table_joins_training_and_evaluation():
+    """Two seeds of one row: the row's means are the seeds' means (SsR 100 and 90 -> 95), the weakest leg's FTL is
+    listed per seed, and a run without an evaluation is left out."""
+    from conftest import load_script
+
+    table = load_script("screen_table")
+    legs = ("FR", "FL", "RR", "RL")
+
+    def ev(ssr, ftl_fr):
+        per = {"SsR": dict.fromkeys(legs, ssr), "DynR": dict.fromkeys(legs, 100.0),
+               "FTL": {"FR": ftl_fr, "FL": 100.0, "RR": 100.0, "RL": 100.0}}
+        return {"SsR": ssr, "DynR": 100.0, "FTL": (ftl_fr + 300) / 4, "FD_0.3": 0.2, "FD_0.1": 0.3, "per_leg": per,
+                "gait": {"feet_in_use": 4, "duty": dict.fromkeys(legs, 0.5)}}
+
+    screen = {"num_envs": 4096, "runs": [
+        {"row": "share5", "seed": s, "task": "go1_ft_paper", "reward_weights_set": {}, "last_iteration": 499,
+         "checkpoint": f"share5_s{s}/model_499.pt", "final_20_iterations": {"Gait/lifted_foot_share": 0.0}}
+        for s in (1, 2, 3)]}
+    evals = {"variants": {"share5_s1": ev(100.0, 100.0), "share5_s2": ev(90.0, 50.0)}}
+    rows = table.run_rows(screen, evals, evals, "docs/results/screen")
+    assert [r["run"] for r in rows] == ["share5_s1", "share5_s2"]
+    assert rows[0]["env_steps"] == 500 * 24 * 4096 and rows[1]["checkpoint"] == "docs/results/screen/share5_s2/model_499.pt"
+    md = table.markdown(rows)
+    assert "| share5 | 2 | 4, 4 | 95 / 100 / 94 | 95 / 100 / 94 | 100, 50 |" in md
