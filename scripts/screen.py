@@ -34,6 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "src"), str(ROOT), str(ROOT / "scripts")]
 
+from ftnet.cli import checkpoint_iteration  # noqa: E402
 from ftnet.rewards import weights_by_share  # noqa: E402
 
 HEURISTIC_TERMS = ("vhip_angle", "vhip_acceleration", "support_polygon_distance")
@@ -82,13 +83,12 @@ def log_path(logdir: Path, row: str, seed: int) -> Path:
 
 
 def last_checkpoint(dirs: list[Path]) -> tuple[Path, int] | None:
-    best = None
-    for d in dirs:
-        for f in d.glob("model_*.pt"):
-            it = int(f.stem.split("_")[1])
-            if best is None or it > best[1]:
-                best = (f, it)
-    return best
+    """The highest model_<it>.pt over the run's chunks and its iteration, or None."""
+    found = [(checkpoint_iteration(f), f) for d in dirs for f in d.glob("model_*.pt")]
+    if not found:
+        return None
+    it, path = max(found)
+    return path, it
 
 
 def train_command(task_name: str, weights: dict[str, float], row: str, seed: int, args, dirs: list[Path]) -> list[str] | None:
@@ -111,8 +111,9 @@ CURVE_TAGS = ("Gait/", "Episode_Monitor/", "Episode_Reward/tracking", "Train/mea
               "Episode_Termination/tilt", "Loss/adaptor", "Loss/latent_gap")
 
 
-def run_record(row: str, seed: int, task, weights: dict[str, float], dirs: list[Path]) -> tuple[dict, dict]:
-    """(the run's record for OUT.json, its learning curve over all chunks)."""
+def run_record(row: str, seed: int, task, weights: dict[str, float], dirs: list[Path],
+               last: tuple[Path, int] | None) -> tuple[dict, dict]:
+    """(the run's record for OUT.json, its learning curve over all chunks); ``last``: its last checkpoint."""
     from collect_result import final_means, learning_curve
 
     curve: dict[str, dict[int, float]] = {}
@@ -121,7 +122,6 @@ def run_record(row: str, seed: int, task, weights: dict[str, float], dirs: list[
             if tag.startswith(CURVE_TAGS):
                 curve.setdefault(tag, {}).update({int(s): v for s, v in pts})
     joined = {t: [[s, v] for s, v in sorted(p.items())] for t, p in curve.items()}
-    last = last_checkpoint(dirs)
     return ({"row": row, "seed": seed, "task": task.name, "reward_weights_set": weights,
              "last_iteration": last[1] if last else None, "checkpoint": f"{row}_s{seed}/model_{last[1]}.pt" if last else None,
              "final_20_iterations": {k: round(v, 4) for k, v in final_means(joined).items()}}, joined)
@@ -185,10 +185,10 @@ def main(argv: list[str] | None = None) -> dict:
             dirs = run_dirs(args.logdir, task, row, seed)
             if not dirs:
                 continue
-            rec, curve = run_record(row, seed, task, weights, dirs)
+            last = last_checkpoint(dirs)
+            rec, curve = run_record(row, seed, task, weights, dirs, last)
             records.append(rec)
             name = f"{row}_s{seed}"
-            last = last_checkpoint(dirs)
             if last is not None:
                 tar.add(policy_checkpoint(last[0], Path(tmp) / f"{name}.pt", critic=False), f"{name}/model_{last[1]}.pt")
             tar.add(dirs[-1] / "config.json", f"{name}/config.json")
