@@ -4,7 +4,14 @@
     python train.py --task go1_flat --resume --load_run latest
 
 Writes <logdir>/<experiment>/<timestamp>_<run_name>/: model_<it>.pt, TensorBoard events, config.json (the full
-resolved config) and summary.json (steps/s, wall time, final mean reward).
+resolved config) and summary.json (steps/s, wall time, final mean reward, the path it ran).
+
+On a CUDA device training takes the fast path by default: PPO's mini-batch step (ftnet.ppo.GraphPPO) and the torch
+part of env.step (ftnet.capture) each recorded once as a CUDA graph and replayed. Where GraphPPO cannot take a
+config (symmetry, several GPUs) that part runs rsl-rl's update, said in one line; where a capture fails at the
+start, train.py starts itself again on the eager path with one line saying why (a failed capture leaves torch's
+CUDA generator unusable in its process). --no_cuda_graph runs eagerly; on the CPU, --cuda_graph_ppo and
+--capture_env_step run the same code paths eagerly / recorded (tests).
 """
 
 from __future__ import annotations
@@ -37,13 +44,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--adaptor_only", type=int, default=None, metavar="N",
                    help="FT-Net tasks, with --resume: no PPO; N iterations of the adaptor phase on the loaded policy "
                         "(rollouts driven by E_phi, E_phi regressed on E_theta's latent)")
+    p.add_argument("--no_cuda_graph", action="store_true",
+                   help="the eager path on CUDA: neither PPO's step nor env.step recorded as a CUDA graph")
     p.add_argument("--cuda_graph_ppo", action="store_true",
-                   help="PPO's mini-batch step as one CUDA graph (TrainCfg.cuda_graph_ppo, ftnet.ppo.GraphPPO)")
+                   help="PPO's mini-batch step as one CUDA graph (TrainCfg.cuda_graph_ppo, ftnet.ppo.GraphPPO); "
+                        "the default on CUDA, asked for explicitly: a failed capture is an error, not a fallback")
     p.add_argument("--cuda_graph_capture_mode", default="global", choices=("global", "thread_local", "relaxed"),
                    help="capture_error_mode of that graph's capture (TrainCfg.cuda_graph_capture_mode)")
     p.add_argument("--capture_env_step", action="store_true",
                    help="the torch part of env.step recorded once and replayed as a CUDA graph "
-                        "(SimCfg.capture_env_step, ftnet.capture)")
+                        "(SimCfg.capture_env_step, ftnet.capture); the default on CUDA")
     p.add_argument("--adaptor_iterations", type=int, default=None, metavar="N",
                    help="FT-Net tasks: iterations of the adaptor phase after PPO (default: the task's "
                         "AdaptorCfg.after_iterations; 0: none)")
@@ -55,7 +65,31 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
+def graph_path(device: str, args: argparse.Namespace) -> tuple[bool, bool, bool]:
+    """(cuda_graph_ppo, capture_env_step, by_default): the graphs a training uses. On CUDA both, unless
+    --no_cuda_graph; on the CPU only those asked for (their recorded / eager stand-ins)."""
+    if args.no_cuda_graph:
+        if args.cuda_graph_ppo or args.capture_env_step:
+            cli.fail("--no_cuda_graph contradicts --cuda_graph_ppo / --capture_env_step")
+        return False, False, False
+    explicit = args.cuda_graph_ppo or args.capture_env_step
+    if device.startswith("cuda") and not explicit:
+        return True, True, True
+    return args.cuda_graph_ppo, args.capture_env_step, False
+
+
+def restart_eager(argv: list[str], log_dir: Path, why: BaseException) -> None:
+    """A default graph's capture failed before the first iteration finished: the run directory goes, and this
+    process becomes ``train.py ARGV --no_cuda_graph`` (same run name, seed and resume point)."""
+    print(f"[ftnet] CUDA graph capture failed, training eagerly instead: {str(why)[:300]}", flush=True)
+    shutil.rmtree(log_dir, ignore_errors=True)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execv(sys.executable, [sys.executable, str(Path(__file__).resolve()), *argv, "--no_cuda_graph"])
+
+
 def main(argv: list[str] | None = None) -> Path:
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parse_args(argv)
     task = cli.resolve_task(args.task or "go1_flat")
     rank, world = int(os.environ.get("RANK", "0")), int(os.environ.get("WORLD_SIZE", "1"))
@@ -86,6 +120,7 @@ def main(argv: list[str] | None = None) -> Path:
     resume_path = cli.resolve_checkpoint(cli.resolve_run(args.load_run, exp_dir), args.checkpoint) if args.resume else None
 
     import torch
+    from ftnet.capture import GraphCaptureError
     from ftnet.env import Go1Env
     from ftnet.runner import CheckpointError, FTNetRunner
 
@@ -93,14 +128,15 @@ def main(argv: list[str] | None = None) -> Path:
     torch.manual_seed(seed)
     env_cfg = dataclasses.replace(task.env, num_envs=num_envs, seed=seed)
     env_cfg = cli.with_reward_weights(env_cfg, rewards)
-    if args.capture_env_step:
+    graph_ppo, capture_step, by_default = graph_path(device, args)
+    if capture_step:
         env_cfg = dataclasses.replace(env_cfg, sim=dataclasses.replace(env_cfg.sim, capture_env_step=True))
     train_cfg = task.train
     if args.max_iterations is not None:
         train_cfg = dataclasses.replace(train_cfg, max_iterations=args.max_iterations)
     if args.save_interval is not None:
         train_cfg = dataclasses.replace(train_cfg, save_interval=args.save_interval)
-    if args.cuda_graph_ppo:
+    if graph_ppo:
         train_cfg = dataclasses.replace(train_cfg, cuda_graph_ppo=True,
                                         cuda_graph_capture_mode=args.cuda_graph_capture_mode)
     if args.adaptor_iterations is not None and train_cfg.adaptor is not None:
@@ -138,6 +174,13 @@ def main(argv: list[str] | None = None) -> Path:
         if args.adaptor_only is None:  # (the adaptor phase itself starts after the current iteration)
             runner.current_learning_iteration += 1  # continue after the saved iteration, not repeat it
         print(f"[ftnet] resumed from {resume_path} at iteration {runner.current_learning_iteration}")
+    graph_ppo = graph_ppo and bool(getattr(runner.alg, "own_step", False))
+    if train_cfg.cuda_graph_ppo and not graph_ppo:
+        print("[ftnet] PPO's update runs rsl-rl's own code: GraphPPO does not take this config "
+              "(symmetry, several GPUs, recurrent models, per-mini-batch advantage normalisation or mixed precision)")
+    if device.startswith("cuda"):
+        print(f"[ftnet] path: PPO step {'CUDA graph' if graph_ppo else 'eager'}, env.step "
+              f"{'CUDA graph' if capture_step else 'eager'}" + ("" if graph_ppo or capture_step else " (--no_cuda_graph)"))
     # SIGTERM (`timeout`, a scheduler) and SIGINT end the run like Ctrl-C: checkpoint, flushed logs, summary
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, signal.default_int_handler)
@@ -151,6 +194,10 @@ def main(argv: list[str] | None = None) -> Path:
         else:
             runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
             done_its = train_cfg.max_iterations + after
+    except GraphCaptureError as e:
+        if not by_default or runner.current_learning_iteration > first_it:
+            raise  # asked for explicitly, or after progress: the error says what to run
+        restart_eager(argv, log_dir, e)
     except KeyboardInterrupt:  # Ctrl-C or `timeout -s INT`: keep what was learnt, resumable with --resume
         interrupted = True
         done_its = runner.current_learning_iteration - first_it + (runner.current_learning_iteration > first_it)
@@ -174,6 +221,9 @@ def main(argv: list[str] | None = None) -> Path:
         "last_iteration": runner.current_learning_iteration,
         "interrupted": interrupted,
         "adaptor_only_iterations": after,
+        "path": "default" if by_default else "eager" if not (graph_ppo or capture_step) else "graphs asked for",
+        "cuda_graph_ppo": graph_ppo,
+        "capture_env_step": capture_step,
         "env_steps": steps,
         "wall_time_s": t_end - t_start,
         "learn_time_s": t_end - t_learn,

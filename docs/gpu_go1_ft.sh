@@ -11,7 +11,7 @@
 #                against the eager code and timed beside it; the options that pass their checks and pay go into
 #                $RUNS/train_flags, which later train jobs on this machine add to TRAIN_ARGS (scripts/train_flags.py)
 #   train:TASK   NUM_ENVS worlds (default 8192), seed SEED (default 1; other seeds get runs named gpu_s<SEED>), towards ITERS iterations (default 1000), TRAIN_S seconds,
-#                TRAIN_ARGS passed on to train.py (e.g. --cuda_graph_ppo), TRAIN_ARGS_<TASK> to that task's only;
+#                TRAIN_ARGS passed on to train.py (e.g. --no_cuda_graph), TRAIN_ARGS_<TASK> to that task's only;
 #                ITERS_<TASK> and NUM_ENVS_<TASK> override ITERS and NUM_ENVS for that task (e.g. in a trainpar)
 #                (FT-Net tasks end with their adaptor phase, AdaptorCfg.after_iterations; a chunk cut short inside
 #                that phase counts as done here: finish it with adapt:TASK, FROM= that run's directory)

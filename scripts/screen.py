@@ -3,7 +3,7 @@ trained for the same budget and resumable in chunks.
 
     python scripts/screen.py --rows paper,none,no_vhip_acc,share5,share5_forms --seeds 1 2 --num_envs 4096 \\
         --iterations 500 --logdir /root/runs --time_limit 270 --out $OUT/screen \\
-        --train_args "--cuda_graph_ppo --capture_env_step --adaptor_iterations 0"
+        --train_args "--adaptor_iterations 0"
 
 Every (row, seed) trains in its own ``train.py`` process, all at once (each process is bound by its host thread
 launching kernels, so several share a card). A run is the run directories ``<logdir>/<experiment>/*_<row>_s<seed>``;

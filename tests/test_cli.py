@@ -35,6 +35,7 @@ def test_train_writes_checkpoint_events_and_config(run_dir):
     assert cfg["env"]["rewards"]["weights"]["feet_air_time"] == 0.6
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["env_steps"] == 2 * 24 * 4
+    assert summary["path"] == "eager" and not summary["cuda_graph_ppo"]  # the CPU default
 
 
 def test_play_loads_the_run_and_writes_json(run_dir, tmp_path):
@@ -227,3 +228,49 @@ def test_side_camera_looks_at_the_robots_right_side():
                           sim=SimpleNamespace(world_data=lambda i: f"world {i}"))
     play._render((renderer, writer), env, cam)
     assert seen["azimuth"] == pytest.approx(120.0, abs=1e-4) and seen["data"] == "world 0" and seen["frame"] == "frame"
+
+
+def test_cuda_takes_the_fast_path_by_default():
+    """On CUDA both graphs unless --no_cuda_graph; on the CPU only what is asked for; the two contradict."""
+    def path(device, *flags):
+        return train.graph_path(device, train.parse_args(list(flags)))
+
+    assert path("cuda:0") == (True, True, True)
+    assert path("cuda:0", "--no_cuda_graph") == (False, False, False)
+    assert path("cuda:0", "--cuda_graph_ppo") == (True, False, False)  # asked for: no fallback
+    assert path("cpu") == (False, False, False)
+    assert path("cpu", "--cuda_graph_ppo", "--capture_env_step") == (True, True, False)
+    with pytest.raises(SystemExit) as e:
+        path("cuda:0", "--no_cuda_graph", "--capture_env_step")
+    assert e.value.code == 2
+
+
+def test_a_failed_default_capture_restarts_eagerly(tmp_path, monkeypatch, capsys):
+    """A default graph whose capture fails in the first iteration (a CUDA capture, stood in for on the CPU): the run
+    directory goes and train.py replaces itself by the same command with --no_cuda_graph."""
+    from ftnet.capture import GraphCaptureError
+    from ftnet.env import Go1Env
+
+    class Exec(Exception):
+        pass
+
+    def execv(exe, args):
+        raise Exec(args)
+
+    def fail(self, actions):
+        raise GraphCaptureError("recording env.step as a CUDA graph failed (stand-in)")
+
+    monkeypatch.setattr(train, "graph_path", lambda device, args: (False, True, True))
+    monkeypatch.setattr(train.os, "execv", execv)
+    monkeypatch.setattr(Go1Env, "step", fail)
+    argv = ["--task", "go1_flat", "--num_envs", "2", "--max_iterations", "1", "--device", "cpu",
+            "--logdir", str(tmp_path), "--run_name", "fallback"]
+    with pytest.raises(Exec) as e:
+        train.main(argv)
+    assert e.value.args[0][2:] == [*argv, "--no_cuda_graph"] and e.value.args[0][1].endswith("train.py")
+    assert not list((tmp_path / "go1_flat").glob("*_fallback"))  # no half run left behind
+    assert "training eagerly instead" in capsys.readouterr().out
+    # asked for explicitly, the same failure is an error
+    monkeypatch.setattr(train, "graph_path", lambda device, args: (False, True, False))
+    with pytest.raises(GraphCaptureError):
+        train.main(argv)

@@ -44,6 +44,12 @@ _REFUSED = {
 }
 
 
+class GraphCaptureError(RuntimeError):
+    """A CUDA graph capture failed (GraphPPO's mini-batch step or the recorded env step). Torch's CUDA generator
+    stays in capture mode after one, so the eager code cannot run in the same process: ``train.py`` starts itself
+    again with ``--no_cuda_graph`` when the graphs were its default, not asked for."""
+
+
 @contextlib.contextmanager
 def cuda_graph_capture(graph: "torch.cuda.CUDAGraph", capture_error_mode: str = "global") -> Iterator[None]:
     """``torch.cuda.graph(graph)`` with Python's cyclic garbage collector paused while recording: torch collects

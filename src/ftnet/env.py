@@ -29,7 +29,7 @@ from tensordict import TensorDict
 from rsl_rl.env import VecEnv
 
 from ftnet import gait, go1, heuristics, observations
-from ftnet.capture import PersistentState, StepGraph, clone_outputs
+from ftnet.capture import GraphCaptureError, PersistentState, StepGraph, clone_outputs
 from ftnet.config import EnvCfg
 from ftnet.faults import FaultSpec, MotorFaults
 from ftnet.math import quat_rotate_inverse, quat_yaw, yaw_quat
@@ -225,8 +225,8 @@ class Go1Env(VecEnv):
                     graph.record()
                 except Exception as e:
                     if self.device.type == "cuda":  # a failed CUDA capture leaves torch's generators unusable
-                        raise RuntimeError(f"recording env.step as a CUDA graph failed ({type(e).__name__}: {e}); "
-                                           "run without --capture_env_step") from e
+                        raise GraphCaptureError(f"recording env.step as a CUDA graph failed ({type(e).__name__}: "
+                                                f"{e}); run with --no_cuda_graph") from e
                     print(f"[ftnet] recording env.step failed ({type(e).__name__}: {e}); running it eagerly")
                     self.capture_step = False
             if graph.recorded:

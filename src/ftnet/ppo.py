@@ -37,7 +37,7 @@ import torch.nn as nn
 from rsl_rl.algorithms import PPO
 from rsl_rl.modules.normalization import EmpiricalNormalization
 
-from ftnet.capture import cuda_graph_capture, failure_text
+from ftnet.capture import GraphCaptureError, cuda_graph_capture, failure_text
 
 
 class GraphPPO(PPO):
@@ -219,9 +219,9 @@ class GraphPPO(PPO):
             except RuntimeError as e:
                 # measured on an H100: after a failed capture torch's default CUDA generator stays in capture mode,
                 # so the eager step (its action sampling) cannot run in this process either
-                raise RuntimeError(
+                raise GraphCaptureError(
                     f"GraphPPO: the CUDA graph capture of the mini-batch step failed ({failure_text(e)}); a failed "
-                    "capture leaves torch's CUDA generator unusable in this process: run without --cuda_graph_ppo "
+                    "capture leaves torch's CUDA generator unusable in this process: run with --no_cuda_graph "
                     "(python -m ftnet.bench --cuda_graph_ppo probes the cause)") from e
         while self._next_mini_batch():
             if self._graph is not None:
