@@ -16,6 +16,9 @@ def test_bench_writes_rows(tmp_path):
     assert {"task", "num_envs", "physics_steps_per_s", "env_steps_per_s", "ppo_only_ms_per_iter",
             "gpu_mem_gb"} <= set(row)
     assert row["task"] == "go1_flat" and row["num_envs"] == 4 and data["card"] == "cpu"
+    assert row["path"] == "eager"  # no graph asked for on the CPU
+    assert [bench.row_path(*f) for f in ((True, True), (True, False), (False, False))] == ["default", "partial",
+                                                                                         "eager"]
 
 
 def test_train_flags_take_only_what_passed_and_paid():

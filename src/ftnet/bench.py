@@ -12,9 +12,11 @@ Per task and world count it measures, on one device, in env steps per second at 
   ``train_update_s_per_iter`` (PPO) and ``train_adaptor_s_per_iter`` (E_phi's regression);
 * ``ppo_only_ms_per_iter`` (with ``--ppo_only_iterations``): rsl-rl's loop with a trivial env (no physics);
 
-with ``--capture_env_step`` also ``env_captured_steps_per_s`` (the same env replaying its recorded torch part,
+On CUDA the bench times train.py's default path (both graphs below, each checked first; ``--no_cuda_graph`` for the
+eager path alone); each row says which in ``"path"``: ``"default"`` (both graphs), ``"eager"``, or ``"partial"``
+(one of them, where a check failed). With ``--capture_env_step`` (the default on CUDA) also ``env_captured_steps_per_s`` (the same env replaying its recorded torch part,
 :mod:`ftnet.capture`), a check of it against the eager step, and training rows that use it;
-with ``--cuda_graph_ppo`` the training rows and the PPO loop use :class:`ftnet.ppo.GraphPPO` (the mini-batch step
+with ``--cuda_graph_ppo`` (the default on CUDA) the training rows and the PPO loop use :class:`ftnet.ppo.GraphPPO` (the mini-batch step
 as a CUDA graph), and ``ppo_only_stock_ms_per_iter`` and ``train_stock_*`` time rsl-rl's own update in the same
 process (the training rows on the same env);
 
@@ -399,6 +401,12 @@ def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_ite
     return row
 
 
+def row_path(cuda_graph_ppo: bool, capture_env_step: bool) -> str:
+    """A row's ``"path"``: "default" with both graphs (train.py's default on CUDA), "eager" with neither."""
+    return "default" if cuda_graph_ppo and capture_env_step else "partial" if cuda_graph_ppo or capture_env_step \
+        else "eager"
+
+
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", nargs="*", default=["go1_flat", "go1_ft"], help="tasks to time (none: only the PPO loop)")
@@ -413,6 +421,8 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--capture_env_step", action="store_true",
                    help="also time env.step() replaying its recorded torch part (SimCfg.capture_env_step), check it "
                         "against the eager step, and run the training rows with it")
+    p.add_argument("--no_cuda_graph", action="store_true",
+                   help="on CUDA, time the eager path only (neither graph; the default times both, eager beside)")
     p.add_argument("--device", default=None)
     p.add_argument("--json", default=None, help="write the results here")
     args = p.parse_args(argv)
@@ -421,6 +431,10 @@ def main(argv: list[str] | None = None) -> dict:
     if device == "cpu":
         torch.set_num_threads(1)
     card = torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu"
+    if device.startswith("cuda") and not args.no_cuda_graph:  # train.py's default path on CUDA
+        args.cuda_graph_ppo = args.capture_env_step = True
+    elif args.no_cuda_graph:
+        args.cuda_graph_ppo = args.capture_env_step = False
     ppo = {}  # the PPO loop alone first: the cheapest figures, kept if the run is cut short
     check = None
     checks: dict = {}
@@ -465,7 +479,8 @@ def main(argv: list[str] | None = None) -> dict:
         for n in args.num_envs:
             r = bench_task(task, n, device, args.steps, args.train_iterations, args.cuda_graph_ppo,
                            args.capture_env_step, args.capture_mode)
-            r.update(ppo.get(n, {}), cuda_graph_ppo=args.cuda_graph_ppo, capture_env_step=args.capture_env_step)
+            r.update(ppo.get(n, {}), cuda_graph_ppo=args.cuda_graph_ppo, capture_env_step=args.capture_env_step,
+                     path=row_path(args.cuda_graph_ppo, args.capture_env_step))
             rows.append(r)
             train = f"{r['train_steps_per_s']:>13.0f}" if "train_steps_per_s" in r else f"{'-':>13}"
             mem = f"{r['gpu_mem_gb']:>8.1f}" if r["gpu_mem_gb"] is not None else f"{'-':>8}"
@@ -484,7 +499,8 @@ def main(argv: list[str] | None = None) -> dict:
                       f"{r['train_stock_update_s_per_iter']:.3f} s per iteration", flush=True)
             _write(args, card, rows, check, checks)
     if not args.tasks:  # the PPO loop alone: one row per world count
-        rows = [{"task": None, "num_envs": n, "device": device, **r, "cuda_graph_ppo": args.cuda_graph_ppo}
+        rows = [{"task": None, "num_envs": n, "device": device, **r, "cuda_graph_ppo": args.cuda_graph_ppo,
+                 "path": row_path(args.cuda_graph_ppo, args.capture_env_step)}
                 for n, r in ppo.items()]
     return _write(args, card, rows, check, checks)
 
