@@ -57,6 +57,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--adaptor_iterations", type=int, default=None, metavar="N",
                    help="FT-Net tasks: iterations of the adaptor phase after PPO (default: the task's "
                         "AdaptorCfg.after_iterations; 0: none)")
+    p.add_argument("--adaptor_fault", action="append", default=[], metavar="FIELD=VALUE",
+                   help="FT-Net tasks: the adaptor phase's fault distribution, the task's FaultCfg with FIELD set "
+                        "(repeatable), e.g. --adaptor_fault p_s=0.8 (AdaptorCfg.faults)")
     p.add_argument("--reward", action="append", default=[], metavar="TERM=WEIGHT",
                    help="set one reward term's weight w_i (repeatable; 0 switches a term off), e.g. "
                         "--reward vhip_acceleration=0.002: a screening row without a task file of its own")
@@ -91,7 +94,10 @@ def restart_eager(argv: list[str], log_dir: Path, why: BaseException) -> None:
 def main(argv: list[str] | None = None) -> Path:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parse_args(argv)
-    task = cli.resolve_task(args.task or "go1_flat")
+    if args.resume and args.task is None and args.load_run is not None and Path(args.load_run).is_dir():
+        task, resume_path = cli.task_and_checkpoint(None, args.load_run, args.logdir, args.checkpoint)  # its own task
+    else:
+        task, resume_path = cli.resolve_task(args.task or "go1_flat"), None
     rank, world = int(os.environ.get("RANK", "0")), int(os.environ.get("WORLD_SIZE", "1"))
     if args.distributed:
         if world < 2:
@@ -117,7 +123,8 @@ def main(argv: list[str] | None = None) -> Path:
         cli.fail(f"--save_interval must be at least 1, got {args.save_interval}")
     rewards = cli.reward_overrides(args.reward)
     exp_dir = cli.experiment_dir(args.logdir, task)
-    resume_path = cli.resolve_checkpoint(cli.resolve_run(args.load_run, exp_dir), args.checkpoint) if args.resume else None
+    if args.resume and resume_path is None:
+        resume_path = cli.resolve_checkpoint(cli.resolve_run(args.load_run, exp_dir), args.checkpoint)
 
     import torch
     from ftnet.capture import GraphCaptureError
@@ -139,6 +146,12 @@ def main(argv: list[str] | None = None) -> Path:
     if graph_ppo:
         train_cfg = dataclasses.replace(train_cfg, cuda_graph_ppo=True,
                                         cuda_graph_capture_mode=args.cuda_graph_capture_mode)
+    if args.adaptor_fault:
+        if train_cfg.adaptor is None:
+            cli.fail(f"--adaptor_fault: task {task.name} has no adaptor (not an FT-Net policy)")
+        train_cfg = dataclasses.replace(train_cfg, adaptor=dataclasses.replace(
+            train_cfg.adaptor, faults=cli.fault_overrides(train_cfg.adaptor.faults or env_cfg.faults,
+                                                          args.adaptor_fault)))
     if args.adaptor_iterations is not None and train_cfg.adaptor is not None:
         train_cfg = dataclasses.replace(train_cfg, adaptor=dataclasses.replace(
             train_cfg.adaptor, after_iterations=args.adaptor_iterations))
@@ -164,6 +177,7 @@ def main(argv: list[str] | None = None) -> Path:
     after = adaptor.after_iterations if adaptor is not None else 0  # the adaptor phase after PPO
     runner = FTNetRunner(env, rsl_cfg, log_dir=str(log_dir) if is_main else None, device=device,
                          adaptor_iterations=after,
+                         adaptor_faults=adaptor.faults if adaptor is not None else None,
                          task_name=task.name)
     if resume_path is not None:
         try:

@@ -274,3 +274,12 @@ def test_a_failed_default_capture_restarts_eagerly(tmp_path, monkeypatch, capsys
     monkeypatch.setattr(train, "graph_path", lambda device, args: (False, True, False))
     with pytest.raises(GraphCaptureError):
         train.main(argv)
+
+
+def test_resume_reads_the_task_from_a_checkpoint_directory(tmp_path):
+    """train.py --resume --load_run pretrained/NAME without --task trains the checkpoint's own task (here one
+    adaptor-only iteration of the committed ACDR policy, a go1_ft_acdr checkpoint)."""
+    d = train.main(["--resume", "--load_run", str(ROOT / "pretrained" / "go1_ft_acdr"), "--adaptor_only", "1",
+                    "--num_envs", "2", "--device", "cpu", "--logdir", str(tmp_path)])
+    assert json.loads((d / "config.json").read_text())["task"] == "go1_ft_acdr"
+    assert d.parent.name == "go1_ft_acdr" and (d / "model_1023.pt").exists()  # model_1022 + 1

@@ -266,3 +266,31 @@ def test_reward_rates_agree_with_the_env_episode_sums(ft_run):
     got = torch.tensor([out["reward_per_s"]["all"][n] for n in env.reward_manager.names])
     torch.testing.assert_close(got, expected, rtol=1e-5, atol=1e-6)
     assert out["objective_per_s"]["all"] >= out["reward_per_s"]["all"]["total"] - 1e-6
+
+
+def test_adaptor_phase_draws_faults_from_its_own_distribution(tmp_path, monkeypatch):
+    """--adaptor_fault: the adaptor phase's rollouts draw from its FaultCfg (here every world a severe fault,
+    alpha < s_thres = 0.1 by Eq. 8's severe branch, present from t = 0) and the env gets its own back after."""
+    from ftnet.runner import FTNetRunner
+
+    seen = {}
+    original = FTNetRunner._adaptor_iterations
+
+    def spy(self, start, iterations, obs):
+        f = self.env.faults
+        seen["alpha"] = f.fault_alpha.min(dim=1).values.clone()
+        seen["faults"] = f
+        original(self, start, iterations, obs)
+        seen["after_rollout"] = f.fault_alpha.min(dim=1).values.clone()
+
+    monkeypatch.setattr(FTNetRunner, "_adaptor_iterations", spy)
+    d = train.main(["--task", "go1_ft", "--num_envs", "6", "--max_iterations", "1", "--device", "cpu",
+                    "--adaptor_iterations", "1", "--logdir", str(tmp_path), "--adaptor_fault", "p_s=1",
+                    "--adaptor_fault", "share_at_start=1", "--adaptor_fault", "share_no_fault=0"])
+    assert (seen["alpha"] < 0.1).all() and (seen["after_rollout"] < 0.1).all()
+    assert seen["faults"].cfg.p_s == 0.3  # the task's Eq. 8 again after the phase
+    env_faults = json.loads((d / "config.json").read_text())["train"]["adaptor"]["faults"]
+    assert env_faults["p_s"] == 1.0 and env_faults["s_thres"] == 0.1
+    with pytest.raises(SystemExit):
+        train.main(["--task", "go1_ft", "--device", "cpu", "--adaptor_fault", "strength_range=1",
+                    "--logdir", str(tmp_path)])

@@ -44,6 +44,24 @@ def reward_overrides(specs: list[str]) -> dict[str, float]:
     return out
 
 
+def fault_overrides(faults, specs: list[str]):
+    """``faults`` (a FaultCfg) with ``["FIELD=VALUE", ...]`` set (``--adaptor_fault``; floats, exit 2 on an unknown
+    field or a value that is not a number)."""
+    import dataclasses
+
+    fields = {f.name for f in dataclasses.fields(faults) if f.type in ("float", float)}
+    out = {}
+    for spec in specs:
+        name, sep, value = spec.partition("=")
+        if not sep or name not in fields:
+            fail(f"--adaptor_fault must be FIELD=VALUE with FIELD one of {', '.join(sorted(fields))}, got {spec!r}")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            fail(f"--adaptor_fault: {value!r} is not a number ({spec!r})")
+    return dataclasses.replace(faults, **out)
+
+
 def with_reward_weights(env_cfg, weights: dict[str, float]):
     """``env_cfg`` (an EnvCfg) with these reward weights set (they win over the task's and its heuristic
     variant's, :meth:`ftnet.config.RewardsCfg.all_weights`)."""

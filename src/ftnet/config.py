@@ -263,6 +263,10 @@ class AdaptorCfg:
     """Latent driving the rollouts: "encoder" (the paper), "adaptor", or "schedule" (E_phi's share of the
     samples grows linearly from 0 to 1 over ``schedule_iterations``)."""
     schedule_iterations: tuple[int, int] = (0, 1000)
+    faults: FaultCfg | None = None
+    """The fault distribution of the adaptor phase's rollouts (None: the task's ``EnvCfg.faults``). Not in the
+    paper: a phase that over-samples severe faults gives E_phi more of the cases it gets wrong
+    (``train.py --adaptor_fault p_s=0.8``; docs/reproduction.md, the adaptor gap)."""
 
 
 @dataclass(frozen=True, kw_only=True)

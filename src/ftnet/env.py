@@ -278,9 +278,11 @@ class Go1Env(VecEnv):
         return StepGraph(self._post_physics_step, state, self.device, generators=(self.generator,))
 
     def _python_choices(self) -> tuple:
-        """What the Python code of a step branches on besides the config (fixed commands, scripted faults): a
-        recorded step bakes these in, so when they change the step is recorded anew."""
-        return (id(self._fixed_commands), self.faults is not None and self.faults.scripted)
+        """What the Python code of a step branches on besides the config (fixed commands, scripted faults, the fault
+        distribution the adaptor phase may swap in): a recorded step bakes these in, so when they change the step is
+        recorded anew."""
+        return (id(self._fixed_commands), self.faults is not None and self.faults.scripted,
+                id(self.faults.cfg) if self.faults is not None else None)
 
     def _check_termination(self) -> None:
         tilt_limit = -math.cos(self.cfg.termination.max_tilt)

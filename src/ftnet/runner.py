@@ -198,12 +198,14 @@ class FTNetRunner(OnPolicyRunner):
     that are written atomically and carry the task name and the random-number state."""
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu",
-                 adaptor_iterations: int = 0, task_name: str | None = None) -> None:
+                 adaptor_iterations: int = 0, task_name: str | None = None, adaptor_faults=None) -> None:
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
         self.logger = DeviceLogger(log_dir=log_dir, cfg=self.cfg, env_cfg=self.env.cfg, num_envs=self.env.num_envs,
                                    is_distributed=self.is_distributed, gpu_world_size=self.gpu_world_size,
                                    gpu_global_rank=self.gpu_global_rank, device=self.device)
         self.adaptor_iterations = adaptor_iterations
+        self.adaptor_faults = adaptor_faults
+        """A FaultCfg for the adaptor phase's rollouts (AdaptorCfg.faults), None: the env's own."""
         self.task_name = task_name
         self.logger.git_status_repos = []
 
@@ -283,8 +285,23 @@ class FTNetRunner(OnPolicyRunner):
         PPO iterations."""
         alg = self.alg
         alg._raw_actor.latent_source = "adaptor"
+        faults = getattr(self.env, "faults", None)
+        own_faults = faults.cfg if faults is not None else None
+        if self.adaptor_faults is not None and faults is not None:
+            faults.cfg = self.adaptor_faults  # from now on every world draws from the phase's distribution
+            faults.resample(torch.ones(self.env.num_envs, dtype=torch.bool, device=self.env.device))
         obs = self.env.get_observations().to(self.device)
         start = self.current_learning_iteration + 1
+        try:
+            self._adaptor_iterations(start, iterations, obs)
+        finally:
+            if faults is not None:
+                faults.cfg = own_faults
+        if self.logger.writer is not None:
+            self.save(os.path.join(self.logger.log_dir, f"model_{self.current_learning_iteration}.pt"))
+
+    def _adaptor_iterations(self, start: int, iterations: int, obs) -> None:
+        alg = self.alg
         for it in range(start, start + iterations):
             with torch.inference_mode():
                 for _ in range(self.cfg["num_steps_per_env"]):
@@ -305,8 +322,6 @@ class FTNetRunner(OnPolicyRunner):
                 if means:
                     self.logger.writer.add_scalar("Adaptor/mean_reward", means[0], it)
             self.current_learning_iteration = it
-        if self.logger.writer is not None:
-            self.save(os.path.join(self.logger.log_dir, f"model_{self.current_learning_iteration}.pt"))
 
     def set_latent(self, source: str) -> None:
         """Which latent the policy uses from now on: "encoder" or "adaptor" (FT-Net actors only)."""
