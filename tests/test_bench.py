@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from ftnet import bench
 
 
@@ -74,3 +76,17 @@ def test_recorded_step_check_on_the_cpu_finds_no_difference():
     assert r["per_step"]["worlds"] == r["per_step"]["control_worlds"] == [0, 0, 0]
     assert r["max_rel_reward_diff"] == r["control_max_rel_reward_diff"] == 0.0
     assert r["rng"]["replays_distinct"] and r["rng"]["matches_eager"]
+
+
+def test_concurrent_trainings_are_timed_together(tmp_path):
+    """--concurrent 1 2: one and then two train.py processes; each run makes 1 iteration x 24 steps x 2 worlds,
+    and the aggregate (all steps over the slowest run's learning time) is at most the sum of the runs' rates."""
+    out = bench.main(["--tasks", "go1_flat", "--num_envs", "2", "--steps", "2", "--device", "cpu",
+                      "--concurrent", "1", "2", "--concurrent_iterations", "1", "--json", str(tmp_path / "b.json")])
+    rows = out["concurrent"]
+    assert [r["runs"] for r in rows] == [1, 2]
+    for r in rows:
+        assert len(r["per_run_steps_per_s"]) == r["runs"] and r["path"] == "eager"
+        total = 1 * 24 * 2 * r["runs"]
+        assert r["aggregate_steps_per_s"] == pytest.approx(total / max(r["learn_time_s"]))
+        assert r["aggregate_steps_per_s"] <= sum(r["per_run_steps_per_s"]) * (1 + 1e-9)

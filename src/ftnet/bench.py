@@ -20,6 +20,11 @@ with ``--cuda_graph_ppo`` (the default on CUDA) the training rows and the PPO lo
 as a CUDA graph), and ``ppo_only_stock_ms_per_iter`` and ``train_stock_*`` time rsl-rl's own update in the same
 process (the training rows on the same env);
 
+with ``--concurrent 1 2 3 4`` also ``concurrent``: for each count k, k ``train.py`` processes of the first task
+and world count started together, ``--concurrent_iterations`` each, as a study runs them side by side
+(``scripts/screen.py``): ``{runs, aggregate_steps_per_s, per_run_steps_per_s, ...}``, the aggregate being all runs'
+env steps over the slowest run's learning time (the compile before learning left out);
+
 plus the GPU memory in use and the first-step compile time. Nothing here is asserted: it prints and writes JSON.
 """
 
@@ -30,6 +35,9 @@ import dataclasses
 import gc
 import json
 import os
+import subprocess
+import sys
+import tempfile
 import time
 from datetime import date
 
@@ -401,6 +409,47 @@ def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_ite
     return row
 
 
+TRAIN_PY = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "train.py")
+
+
+def bench_concurrent(task_name: str, num_envs: int, device: str, iterations: int, runs: int,
+                     train_args: tuple[str, ...] = ()) -> dict:
+    """``runs`` trainings of ``task_name`` side by side, each its own ``train.py`` process on ``device`` (a seed
+    each, no checkpoints but the last, no adaptor phase): the steps per second they make together."""
+    with tempfile.TemporaryDirectory(prefix="ftnet_concurrent_") as logdir:
+        procs = []
+        for i in range(runs):
+            cmd = [sys.executable, TRAIN_PY, "--task", task_name, "--num_envs", str(num_envs), "--device", device,
+                   "--max_iterations", str(iterations), "--seed", str(i + 1), "--logdir", logdir, "--run_name",
+                   f"c{runs}_{i}", "--save_interval", str(10 ** 9), "--adaptor_iterations", "0", *train_args]
+            procs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                          env={**os.environ, "OMP_NUM_THREADS": "1"}))
+        t0 = time.perf_counter()
+        logs = [pr.communicate()[0] for pr in procs]
+        wall = time.perf_counter() - t0
+        failed = [(i, pr.returncode) for i, pr in enumerate(procs) if pr.returncode != 0]
+        if failed:
+            i, rc = failed[0]
+            raise RuntimeError(f"concurrent run {i} of {runs} exited {rc}: {logs[i][-800:]}")
+        summaries = []
+        for i in range(runs):
+            (path,) = [os.path.join(r, "summary.json") for r in _run_dirs(logdir, f"_c{runs}_{i}")]
+            with open(path) as f:
+                summaries.append(json.load(f))
+    steps = [s["env_steps"] for s in summaries]
+    learn = [s["learn_time_s"] for s in summaries]
+    return {"task": task_name, "num_envs": num_envs, "runs": runs, "iterations": iterations,
+            "aggregate_steps_per_s": sum(steps) / max(learn),
+            "per_run_steps_per_s": [s["steps_per_s"] for s in summaries],
+            "learn_time_s": learn, "wall_time_s": wall, "path": summaries[0]["path"]}
+
+
+def _run_dirs(logdir: str, suffix: str) -> list[str]:
+    """Run directories ``<logdir>/<experiment>/*<suffix>``."""
+    return [os.path.join(logdir, e, r) for e in sorted(os.listdir(logdir)) if os.path.isdir(os.path.join(logdir, e))
+            for r in sorted(os.listdir(os.path.join(logdir, e))) if r.endswith(suffix)]
+
+
 def row_path(cuda_graph_ppo: bool, capture_env_step: bool) -> str:
     """A row's ``"path"``: "default" with both graphs (train.py's default on CUDA), "eager" with neither."""
     return "default" if cuda_graph_ppo and capture_env_step else "partial" if cuda_graph_ppo or capture_env_step \
@@ -421,6 +470,10 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--capture_env_step", action="store_true",
                    help="also time env.step() replaying its recorded torch part (SimCfg.capture_env_step), check it "
                         "against the eager step, and run the training rows with it")
+    p.add_argument("--concurrent", nargs="*", type=int, default=[], metavar="K",
+                   help="also time K trainings side by side (train.py processes) of the first task and world count, "
+                        "for each K given, e.g. 1 2 3 4")
+    p.add_argument("--concurrent_iterations", type=int, default=50, help="iterations of each concurrent training")
     p.add_argument("--no_cuda_graph", action="store_true",
                    help="on CUDA, time the eager path only (neither graph; the default times both, eager beside)")
     p.add_argument("--device", default=None)
@@ -498,20 +551,34 @@ def main(argv: list[str] | None = None) -> dict:
                 print(f"  rsl-rl's own update on the same env: {r['train_stock_steps_per_s']:.0f} steps/s, PPO update "
                       f"{r['train_stock_update_s_per_iter']:.3f} s per iteration", flush=True)
             _write(args, card, rows, check, checks)
+    concurrent = []
+    for k in args.concurrent:
+        if not args.tasks:
+            break
+        flags = ("--no_cuda_graph",) if args.no_cuda_graph else ()
+        concurrent.append(bench_concurrent(args.tasks[0], args.num_envs[0], device, args.concurrent_iterations, k,
+                                           flags))
+        c = concurrent[-1]
+        print(f"{k} training(s) of {c['task']} side by side, {c['num_envs']} worlds each: "
+              f"{c['aggregate_steps_per_s']:.0f} steps/s together", flush=True)
+        _write(args, card, rows, check, checks, concurrent)
     if not args.tasks:  # the PPO loop alone: one row per world count
         rows = [{"task": None, "num_envs": n, "device": device, **r, "cuda_graph_ppo": args.cuda_graph_ppo,
                  "path": row_path(args.cuda_graph_ppo, args.capture_env_step)}
                 for n, r in ppo.items()]
-    return _write(args, card, rows, check, checks)
+    return _write(args, card, rows, check, checks, concurrent)
 
 
-def _write(args, card: str, rows: list[dict], check: dict | None = None, checks: dict | None = None) -> dict:
+def _write(args, card: str, rows: list[dict], check: dict | None = None, checks: dict | None = None,
+           concurrent: list[dict] | None = None) -> dict:
     """The JSON so far (written after every row: a run cut short keeps what it measured)."""
     out = {"card": card, "date": date.today().isoformat(), "steps": args.steps, "rows": rows}
     if check is not None:
         out["graph_ppo_vs_rsl_rl"] = check
     if checks:
         out["captured_step_vs_eager"] = checks
+    if concurrent:
+        out["concurrent"] = concurrent
     write_json(args.json, out)
     return out
 
