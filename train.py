@@ -188,8 +188,8 @@ def main(argv: list[str] | None = None) -> Path:
         if args.adaptor_only is None:  # (the adaptor phase itself starts after the current iteration)
             runner.current_learning_iteration += 1  # continue after the saved iteration, not repeat it
         print(f"[ftnet] resumed from {resume_path} at iteration {runner.current_learning_iteration}")
-    graph_ppo = graph_ppo and bool(getattr(runner.alg, "own_step", False))
-    if train_cfg.cuda_graph_ppo and not graph_ppo:
+    requested, graph_ppo = graph_ppo, graph_ppo and bool(getattr(runner.alg, "own_step", False))
+    if requested and not graph_ppo:
         print("[ftnet] PPO's update runs rsl-rl's own code: GraphPPO does not take this config "
               "(symmetry, several GPUs, recurrent models, per-mini-batch advantage normalisation or mixed precision)")
     if device.startswith("cuda"):

@@ -294,3 +294,57 @@ def test_adaptor_phase_draws_faults_from_its_own_distribution(tmp_path, monkeypa
     with pytest.raises(SystemExit):
         train.main(["--task", "go1_ft", "--device", "cpu", "--adaptor_fault", "strength_range=1",
                     "--logdir", str(tmp_path)])
+
+
+def test_roa_weight_ramps_in_as_configured():
+    """lambda(it) = roa_lambda * clip((it - a) / (b - a), 0, 1): with lambda 2 and ramp (200, 1000),
+    0 up to iteration 200, 1 at 600, 2 from 1000 on."""
+    from ftnet.runner import FTNetPPO
+
+    alg = FTNetPPO.__new__(FTNetPPO)
+    alg.roa_lambda, alg.roa_ramp = 2.0, (200, 1000)
+    got = []
+    for it in (0, 200, 600, 1000, 5000):
+        alg.iteration = it
+        got.append(alg.roa_weight())
+    assert got == [0.0, 0.0, 1.0, 2.0, 2.0]
+
+
+def test_roa_pulls_e_theta_towards_a_frozen_e_phi(ft_flat_train_env, ft_task):
+    """go1_ft_roa's regulariser in one PPO update (the adaptor's own regression off, schedule "after"): with a
+    large lambda, ||E_theta(mu) - E_phi(h)|| over the rollout falls, E_phi's weights do not move (stop-gradient),
+    and the term is logged as Loss/roa; with lambda 0 the update is FT-Net's."""
+    from ftnet.registry import load_task
+    from ftnet.runner import FTNetRunner
+
+    roa = load_task("go1_ft_roa").train
+    assert roa.adaptor.roa_lambda == 1.0 and roa.cuda_graph_ppo
+    adaptor = dataclasses.replace(roa.adaptor, schedule="after", roa_lambda=100.0, roa_ramp=(0, 0))
+    train = dataclasses.replace(roa, adaptor=adaptor)
+    torch.manual_seed(0)
+    runner = FTNetRunner(ft_flat_train_env, train.to_rsl_rl(), log_dir=None, device="cpu", task_name="go1_ft")
+    alg, seen = runner.alg, {}
+    actor = alg._raw_actor
+    update = alg.update
+
+    def gap(obs):
+        with torch.no_grad():
+            return torch.linalg.norm(actor.encoder_latent(obs) - actor.adaptor_latent(obs), dim=-1).mean().item()
+
+    def measured_update():
+        obs = alg.storage.observations.flatten(0, 1).clone()
+        before = {k: v.clone() for k, v in actor.adaptor.state_dict().items()}
+        seen["gap0"] = gap(obs)
+        seen["losses"] = update()
+        seen["gap1"] = gap(obs)
+        seen["adaptor_same"] = all(torch.equal(before[k], v) for k, v in actor.adaptor.state_dict().items())
+        return seen["losses"]
+
+    alg.update = measured_update
+    runner.learn(1)
+    assert seen["adaptor_same"]
+    assert seen["gap1"] < 0.5 * seen["gap0"], seen
+    assert seen["losses"]["roa"] > 0
+    with pytest.raises(ValueError, match="GraphPPO"):  # rsl-rl's own update has no place for the term
+        FTNetRunner(ft_flat_train_env, dataclasses.replace(train, cuda_graph_ppo=False).to_rsl_rl(),
+                    log_dir=None, device="cpu", task_name="go1_ft")

@@ -263,6 +263,12 @@ class AdaptorCfg:
     """Latent driving the rollouts: "encoder" (the paper), "adaptor", or "schedule" (E_phi's share of the
     samples grows linearly from 0 to 1 over ``schedule_iterations``)."""
     schedule_iterations: tuple[int, int] = (0, 1000)
+    roa_lambda: float = 0.0
+    """Weight of lambda ||E_theta(mu) - sg(E_phi(h))||^2 in PPO's loss (regularized online adaptation, Fu et al.
+    2022; not in FT-Net): E_theta pulled towards what E_phi can read from the history. 0: off (the paper). Needs
+    GraphPPO's step (``cuda_graph_ppo``)."""
+    roa_ramp: tuple[int, int] = (0, 500)
+    """lambda rises linearly from 0 to ``roa_lambda`` between these PPO iterations."""
     faults: FaultCfg | None = None
     """The fault distribution of the adaptor phase's rollouts (None: the task's ``EnvCfg.faults``). Not in the
     paper: a phase that over-samples severe faults gives E_phi more of the cases it gets wrong
@@ -330,6 +336,8 @@ class TrainCfg:
                              adaptor_epochs=a.epochs, adaptor_mini_batches=a.mini_batches,
                              adaptor_schedule=a.schedule, rollout_latent=a.rollout_latent,
                              schedule_iterations=list(a.schedule_iterations))
+            if a.roa_lambda > 0:
+                algorithm.update(roa_lambda=a.roa_lambda, roa_ramp=list(a.roa_ramp))
         return {
             "num_steps_per_env": self.num_steps_per_env,
             "save_interval": self.save_interval,

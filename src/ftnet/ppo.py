@@ -124,6 +124,7 @@ class GraphPPO(PPO):
         groups = set(self.actor.obs_groups) | set(self.critic.obs_groups)
         if getattr(self.actor, "privileged_group", None):  # FT-Net's actor: E_theta(mu) in the update
             groups.add(self.actor.privileged_group)
+        groups |= self._extra_groups()
         self._flat = {
             "obs": {k: v.flatten(0, 1) for k, v in st.observations.items() if k in groups},
             "actions": st.actions.flatten(0, 1),
@@ -134,7 +135,20 @@ class GraphPPO(PPO):
             "advantages": torch.zeros_like(st.values.flatten(0, 1)),
         }
         self._idx = torch.zeros(mb, dtype=torch.long, device=self.device)
-        self._totals = torch.zeros(3, device=self.device)  # value, surrogate, entropy: summed over mini-batches
+        # value, surrogate, entropy (and a subclass's regulariser): summed over mini-batches
+        self._totals = torch.zeros(3 + self._regularized, device=self.device)
+
+    # --- a subclass's extra loss term ----------------------------------------------------------------------------
+    _regularized = False
+    """True where a subclass adds :meth:`_regularizer` to every mini-batch's loss (logged as ``Loss/<name>``)."""
+    _regularizer_name = "regularizer"
+
+    def _regularizer(self, obs: dict) -> torch.Tensor:
+        raise NotImplementedError
+
+    def _extra_groups(self) -> set[str]:
+        """Observation groups the regulariser reads besides the models' own."""
+        return set()
 
     def _step(self) -> None:
         """One mini-batch step on the samples ``self._idx``: rsl-rl's losses, the adaptive rate, backward, clipping
@@ -161,6 +175,11 @@ class GraphPPO(PPO):
         else:
             value_loss = (returns - values).pow(2).mean()
         loss = surrogate_loss + self.value_loss_coef * value_loss - self.entropy_coef * entropy
+        terms = [value_loss, surrogate_loss, entropy]
+        if self._regularized:
+            extra = self._regularizer(obs)
+            loss = loss + extra
+            terms.append(extra)
         # gradients to None, as rsl-rl's update does: while recording, backward then allocates them from the
         # graph's private pool (PyTorch's recipe for capturing a whole training step)
         self.optimizer.zero_grad(set_to_none=True)
@@ -168,7 +187,7 @@ class GraphPPO(PPO):
         nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
         nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
         self.optimizer.step()
-        self._totals += torch.stack([value_loss, surrogate_loss, entropy]).detach()
+        self._totals += torch.stack(terms).detach()
 
     def _capture(self) -> None:
         """Record ``_step`` as a CUDA graph: warm up on a side stream (three steps on the first mini-batches,
@@ -232,8 +251,11 @@ class GraphPPO(PPO):
         self._update_normalization(obs)
         st.clear()
         count = self.num_learning_epochs * self.num_mini_batches
-        value, surrogate, entropy = (self._totals / count).tolist()  # the update's one host synchronisation
-        return {"value": value, "surrogate": surrogate, "entropy": entropy}
+        means = (self._totals / count).tolist()  # the update's one host synchronisation
+        out = {"value": means[0], "surrogate": means[1], "entropy": means[2]}
+        if self._regularized:
+            out[self._regularizer_name] = means[3]
+        return out
 
     def _update_normalization(self, obs) -> None:
         """rsl-rl's normaliser update, keeping the tensors a recorded graph reads: ``EmpiricalNormalization``

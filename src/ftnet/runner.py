@@ -53,9 +53,19 @@ class FTNetPPO(GraphPPO):
         adaptor_schedule: str = "concurrent",
         rollout_latent: str = "encoder",
         schedule_iterations: tuple[int, int] = (0, 1000),
+        roa_lambda: float = 0.0,
+        roa_ramp: tuple[int, int] = (0, 500),
         **kwargs,
     ) -> None:
         super().__init__(actor, critic, storage, **kwargs)
+        if roa_lambda < 0:
+            raise ValueError(f"roa_lambda must be at least 0, got {roa_lambda}")
+        if roa_lambda > 0 and not self.own_step:
+            raise ValueError("roa_lambda needs GraphPPO's own mini-batch step: TrainCfg.cuda_graph_ppo (train.py's "
+                             "default on CUDA; --cuda_graph_ppo on the CPU), without symmetry or several GPUs")
+        self.roa_lambda, self.roa_ramp = float(roa_lambda), tuple(roa_ramp)
+        self._regularized = self.roa_lambda > 0
+        self._roa_weight = torch.zeros((), device=self.device)  # read by the recorded step: filled in place
         if not isinstance(self._raw_actor, FTNetActor):
             raise TypeError("FTNetPPO needs an FTNetActor")
         if adaptor_schedule not in ("concurrent", "after"):
@@ -79,11 +89,36 @@ class FTNetPPO(GraphPPO):
         else:
             actor.latent_source = self.rollout_latent
 
+    # --- regularized online adaptation (not in FT-Net) ------------------------------------------------------------
+    _regularizer_name = "roa"
+
+    def roa_weight(self) -> float:
+        """lambda of :meth:`_regularizer` at this iteration: 0 before ``roa_ramp[0]``, rising linearly to
+        ``roa_lambda`` at ``roa_ramp[1]``."""
+        a, b = self.roa_ramp
+        if self.iteration >= b:
+            return self.roa_lambda
+        return self.roa_lambda * max(0.0, (self.iteration - a) / (b - a))
+
+    def _regularizer(self, obs: dict) -> torch.Tensor:
+        """lambda ||E_theta(mu) - sg(E_phi(h))||^2, the encoder's half of regularized online adaptation (Fu et al.,
+        "Deep Whole-Body Control", 2022): E_theta is pulled towards a latent that the history can give, so that
+        the policy's answer depends less on what E_phi cannot read (the adaptor's half is its regression, Eq. 10)."""
+        actor = self._raw_actor
+        with torch.no_grad():
+            e_phi = actor.adaptor_latent(obs)
+        return self._roa_weight * (actor.encoder_latent(obs) - e_phi).pow(2).sum(-1).mean()
+
+    def _extra_groups(self) -> set[str]:
+        return {self._raw_actor.history_group} if self._regularized else set()
+
     # --- updates -------------------------------------------------------------------------------------------------
     def update(self) -> dict[str, float]:
         """PPO on pi and E_theta (e = E_theta(mu)), then the concurrent adaptor regression."""
         actor = self._raw_actor
         actor.latent_source = "encoder"
+        if self._regularized:
+            self._roa_weight.fill_(self.roa_weight())
         losses = super().update()
         if self.adaptor_schedule == "concurrent":
             losses.update(self.update_adaptor())
