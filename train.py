@@ -60,6 +60,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--adaptor_fault", action="append", default=[], metavar="FIELD=VALUE",
                    help="FT-Net tasks: the adaptor phase's fault distribution, the task's FaultCfg with FIELD set "
                         "(repeatable), e.g. --adaptor_fault p_s=0.8 (AdaptorCfg.faults)")
+    p.add_argument("--sim", action="append", default=[], metavar="FIELD=VALUE",
+                   help="set a SimCfg field of the task (repeatable), e.g. --sim nconmax=16 --sim njmax=64: a "
+                        "scene-size screening row without a task file of its own")
     p.add_argument("--reward", action="append", default=[], metavar="TERM=WEIGHT",
                    help="set one reward term's weight w_i (repeatable; 0 switches a term off), e.g. "
                         "--reward vhip_acceleration=0.002: a screening row without a task file of its own")
@@ -135,6 +138,8 @@ def main(argv: list[str] | None = None) -> Path:
     torch.manual_seed(seed)
     env_cfg = dataclasses.replace(task.env, num_envs=num_envs, seed=seed)
     env_cfg = cli.with_reward_weights(env_cfg, rewards)
+    if args.sim:
+        env_cfg = dataclasses.replace(env_cfg, sim=cli.field_overrides(env_cfg.sim, args.sim, "--sim"))
     graph_ppo, capture_step, by_default = graph_path(device, args)
     if capture_step:
         env_cfg = dataclasses.replace(env_cfg, sim=dataclasses.replace(env_cfg.sim, capture_env_step=True))
@@ -150,8 +155,8 @@ def main(argv: list[str] | None = None) -> Path:
         if train_cfg.adaptor is None:
             cli.fail(f"--adaptor_fault: task {task.name} has no adaptor (not an FT-Net policy)")
         train_cfg = dataclasses.replace(train_cfg, adaptor=dataclasses.replace(
-            train_cfg.adaptor, faults=cli.fault_overrides(train_cfg.adaptor.faults or env_cfg.faults,
-                                                          args.adaptor_fault)))
+            train_cfg.adaptor, faults=cli.field_overrides(train_cfg.adaptor.faults or env_cfg.faults,
+                                                          args.adaptor_fault, "--adaptor_fault")))
     if args.adaptor_iterations is not None and train_cfg.adaptor is not None:
         train_cfg = dataclasses.replace(train_cfg, adaptor=dataclasses.replace(
             train_cfg.adaptor, after_iterations=args.adaptor_iterations))

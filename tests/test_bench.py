@@ -19,6 +19,7 @@ def test_bench_writes_rows(tmp_path):
             "gpu_mem_gb"} <= set(row)
     assert row["task"] == "go1_flat" and row["num_envs"] == 4 and data["card"] == "cpu"
     assert row["path"] == "eager"  # no graph asked for on the CPU
+    assert (row["nconmax"], row["njmax"]) == (16, 80)  # go1_flat's SimCfg
     assert [bench.row_path(*f) for f in ((True, True), (True, False), (False, False))] == ["default", "partial",
                                                                                          "eager"]
 
@@ -82,7 +83,8 @@ def test_concurrent_trainings_are_timed_together(tmp_path):
     """--concurrent 1 2: one and then two train.py processes; each run makes 1 iteration x 24 steps x 2 worlds,
     and the aggregate (all steps over the slowest run's learning time) is at most the sum of the runs' rates."""
     out = bench.main(["--tasks", "go1_flat", "--num_envs", "2", "--steps", "2", "--device", "cpu",
-                      "--concurrent", "1", "2", "--concurrent_iterations", "1", "--json", str(tmp_path / "b.json")])
+                      "--sim", "njmax=64", "--concurrent", "1", "2", "--concurrent_iterations", "1", "--json", str(tmp_path / "b.json")])
+    assert out["rows"][0]["njmax"] == 64  # --sim sets the scene's size
     rows = out["concurrent"]
     assert [r["runs"] for r in rows] == [1, 2]
     for r in rows:
@@ -90,3 +92,21 @@ def test_concurrent_trainings_are_timed_together(tmp_path):
         total = 1 * 24 * 2 * r["runs"]
         assert r["aggregate_steps_per_s"] == pytest.approx(total / max(r["learn_time_s"]))
         assert r["aggregate_steps_per_s"] <= sum(r["per_run_steps_per_s"]) * (1 + 1e-9)
+
+
+def test_scene_sizes_of_a_standing_go1(flat_task):
+    """scripts/scene_sizes.py on a Go1 standing on flat ground (zero actions, 30 steps after the drop): four foot
+    spheres on the plane, one contact each, and 4 pyramid rows per condim-3 contact: 4 contacts and 16 rows per
+    world at most, against go1_flat's 16 and 80 allocated."""
+    import dataclasses
+
+    import torch
+    from conftest import load_script
+
+    task = dataclasses.replace(flat_task, env=dataclasses.replace(
+        flat_task.env, observations=dataclasses.replace(flat_task.env.observations, add_noise=False)))
+    out = load_script("scene_sizes").scene_sizes(task, None, 2, 30, policy=lambda obs: torch.zeros(2, 12))
+    c, r = out["contacts_per_world"], out["constraint_rows_per_world"]
+    assert (c["max"], r["max"]) == (4, 16)
+    assert (c["allocated_per_world"], r["allocated_per_world"]) == (16, 80)
+    assert out["worlds_x_steps_with_buffer_overflow"] == 0

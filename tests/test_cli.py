@@ -75,6 +75,16 @@ def test_reward_weights_from_the_command_line(tmp_path):
     assert r.returncode == 2 and "TERM=WEIGHT" in r.stderr
 
 
+def test_scene_sizes_from_the_command_line(tmp_path):
+    """--sim FIELD=VALUE sets the task's SimCfg (the scene-size screening rows); an int field given 1.5 exits 2."""
+    d = train.main(["--task", "go1_ft", "--num_envs", "2", "--max_iterations", "1", "--device", "cpu",
+                    "--adaptor_iterations", "0", "--logdir", str(tmp_path), "--sim", "nconmax=16", "--sim", "njmax=64"])
+    sim = json.loads((d / "config.json").read_text())["env"]["sim"]
+    assert (sim["nconmax"], sim["njmax"]) == (16, 64)
+    r = _run("train.py", "--sim", "nconmax=1.5", "--device", "cpu", "--logdir", str(tmp_path))
+    assert r.returncode == 2 and "not an int" in r.stderr
+
+
 def test_resume_continues_after_the_saved_iteration(run_dir):
     d = train.main(["--task", "go1_flat", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu",
                     "--logdir", str(run_dir.parents[1]), "--resume", "--load_run", run_dir.name, "--run_name", "r"])

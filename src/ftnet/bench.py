@@ -353,13 +353,16 @@ def compare_graph_rng(device: str, replays: int = 3) -> dict:
 
 
 def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_iterations: int,
-               cuda_graph_ppo: bool = False, capture_env_step: bool = False, capture_mode: str = "global") -> dict:
+               cuda_graph_ppo: bool = False, capture_env_step: bool = False, capture_mode: str = "global",
+               sim: tuple[str, ...] = ()) -> dict:
+    from ftnet.cli import field_overrides
     from ftnet.env import Go1Env
     from ftnet.registry import load_task
 
     task = load_task(task_name)
-    cfg = dataclasses.replace(task.env, num_envs=num_envs,
-                              sim=dataclasses.replace(task.env.sim, capture_env_step=capture_env_step))
+    sim_cfg = field_overrides(dataclasses.replace(task.env.sim, capture_env_step=capture_env_step), list(sim), "--sim")
+    task = dataclasses.replace(task, env=dataclasses.replace(task.env, sim=sim_cfg))
+    cfg = dataclasses.replace(task.env, num_envs=num_envs)
     t0 = time.perf_counter()
     env = Go1Env(cfg, device)
     _sync(device)
@@ -381,6 +384,7 @@ def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_ite
 
     _rate(physics, 10, num_envs, device)  # warm-up
     row = {"task": task_name, "num_envs": num_envs, "device": device, "setup_s": setup_s,
+           "nconmax": sim_cfg.nconmax, "njmax": sim_cfg.njmax,
            "compile_s": env.sim.compile_time_s}
     row["physics_steps_per_s"] = _rate(physics, steps, num_envs, device)
     env.reset(torch.ones(num_envs, dtype=torch.bool, device=device))
@@ -470,6 +474,9 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--capture_env_step", action="store_true",
                    help="also time env.step() replaying its recorded torch part (SimCfg.capture_env_step), check it "
                         "against the eager step, and run the training rows with it")
+    p.add_argument("--sim", action="append", default=[], metavar="FIELD=VALUE",
+                   help="set a SimCfg field of every task (repeatable), e.g. --sim nconmax=16 --sim njmax=64 "
+                        "(sizes from scripts/scene_sizes.py)")
     p.add_argument("--concurrent", nargs="*", type=int, default=[], metavar="K",
                    help="also time K trainings side by side (train.py processes) of the first task and world count, "
                         "for each K given, e.g. 1 2 3 4")
@@ -531,7 +538,7 @@ def main(argv: list[str] | None = None) -> dict:
     for task in args.tasks:
         for n in args.num_envs:
             r = bench_task(task, n, device, args.steps, args.train_iterations, args.cuda_graph_ppo,
-                           args.capture_env_step, args.capture_mode)
+                           args.capture_env_step, args.capture_mode, tuple(args.sim))
             r.update(ppo.get(n, {}), cuda_graph_ppo=args.cuda_graph_ppo, capture_env_step=args.capture_env_step,
                      path=row_path(args.cuda_graph_ppo, args.capture_env_step))
             rows.append(r)
@@ -555,7 +562,7 @@ def main(argv: list[str] | None = None) -> dict:
     for k in args.concurrent:
         if not args.tasks:
             break
-        flags = ("--no_cuda_graph",) if args.no_cuda_graph else ()
+        flags = (("--no_cuda_graph",) if args.no_cuda_graph else ()) + tuple(f"--sim={x}" for x in args.sim)
         concurrent.append(bench_concurrent(args.tasks[0], args.num_envs[0], device, args.concurrent_iterations, k,
                                            flags))
         c = concurrent[-1]

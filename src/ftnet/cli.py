@@ -44,22 +44,23 @@ def reward_overrides(specs: list[str]) -> dict[str, float]:
     return out
 
 
-def fault_overrides(faults, specs: list[str]):
-    """``faults`` (a FaultCfg) with ``["FIELD=VALUE", ...]`` set (``--adaptor_fault``; floats, exit 2 on an unknown
-    field or a value that is not a number)."""
+def field_overrides(cfg, specs: list[str], flag: str):
+    """The dataclass ``cfg`` with ``["FIELD=VALUE", ...]`` set, for its int and float fields (``--adaptor_fault``
+    on a FaultCfg, ``--sim`` on a SimCfg); exit 2 on an unknown field or a value of the wrong kind."""
     import dataclasses
 
-    fields = {f.name for f in dataclasses.fields(faults) if f.type in ("float", float)}
+    kinds = {f.name: {"int": int, "float": float}[str(f.type)] for f in dataclasses.fields(cfg)
+             if str(f.type) in ("int", "float")}
     out = {}
     for spec in specs:
         name, sep, value = spec.partition("=")
-        if not sep or name not in fields:
-            fail(f"--adaptor_fault must be FIELD=VALUE with FIELD one of {', '.join(sorted(fields))}, got {spec!r}")
+        if not sep or name not in kinds:
+            fail(f"{flag} must be FIELD=VALUE with FIELD one of {', '.join(sorted(kinds))}, got {spec!r}")
         try:
-            out[name] = float(value)
+            out[name] = kinds[name](value)
         except ValueError:
-            fail(f"--adaptor_fault: {value!r} is not a number ({spec!r})")
-    return dataclasses.replace(faults, **out)
+            fail(f"{flag}: {value!r} is not a{'n int' if kinds[name] is int else ' number'} ({spec!r})")
+    return dataclasses.replace(cfg, **out)
 
 
 def with_reward_weights(env_cfg, weights: dict[str, float]):
