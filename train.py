@@ -233,7 +233,7 @@ def main(argv: list[str] | None = None) -> Path:
     summary = {
         "task": task.name,
         "device": device,
-        "card": torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu",
+        "card": cli.card_name(device),
         "num_envs": num_envs,
         "gpus": world,
         "iterations": done_its,

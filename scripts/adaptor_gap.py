@@ -14,7 +14,6 @@ fall (the env resets the world) are left out. Prints one table and, with ``--jso
 from __future__ import annotations
 
 import argparse
-import sys
 from datetime import date
 
 import torch
@@ -95,7 +94,7 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"{leg}: {g['before']:.2f} / {g['window']:.2f} / {g['after']:.2f}, "
               f"{out['target_shift'][leg]['window']:.2f}, {out['DynR_per_leg'][leg]:.0f} %, {f['trials']} ({last})")
     cli.write_json(a.json, {"date": date.today().isoformat(), "card": a.device,
-                            "command": "python scripts/adaptor_gap.py " + " ".join(argv or sys.argv[1:]), **out})
+                            "command": cli.command_line("python scripts/adaptor_gap.py", argv), **out})
     return out
 
 

@@ -13,8 +13,6 @@ its error, not its size. Prints DynR and FTL per leg for each r; measured, not a
 from __future__ import annotations
 
 import argparse
-import shlex
-import sys
 from datetime import date
 
 import torch
@@ -68,8 +66,8 @@ def main(argv: list[str] | None = None) -> dict:
               f"{d['RR']:.0f} / {d['RL']:.0f}), FTL {rows[-1]['FTL']:.1f} % ({f['FR']:.0f} / {f['FL']:.0f} / "
               f"{f['RR']:.0f} / {f['RL']:.0f})", flush=True)
     out = {"date": date.today().isoformat(),
-           "card": torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu",
-           "command": shlex.join(["python", "scripts/latent_noise.py", *(sys.argv[1:] if argv is None else argv)]),
+           "card": cli.card_name(device),
+           "command": cli.command_line("python scripts/latent_noise.py", argv),
            "task": task.name, "checkpoint": str(ckpt), "trials": args.trials, "seed": args.seed, "rows": rows}
     cli.write_json(args.json, out)
     return out

@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import shlex
-import sys
 from datetime import date
 
 import numpy as np
@@ -38,14 +36,12 @@ def scene_sizes(task, checkpoint, num_envs: int, steps: int, device: str = "cpu"
     from ftnet.runner import load_policy
 
     env = Go1Env(dataclasses.replace(task.env, num_envs=num_envs), device)
-    if policy is not None:
-        pass
-    elif checkpoint is None:
+    if policy is None and checkpoint is None:
         g = torch.Generator(device=device).manual_seed(0)
 
         def policy(obs):
             return torch.randn(num_envs, env.num_actions, device=device, generator=g)
-    else:
+    elif policy is None:
         _, policy = load_policy(env, task, checkpoint, device, latent=latent)
     d = env.sim.d
     contacts, rows, overflows = [], [], 0
@@ -90,9 +86,8 @@ def main(argv: list[str] | None = None) -> dict:
     else:
         task, ckpt = cli.task_and_checkpoint(args.task, args.load_run, "logs", args.checkpoint)
     device = cli.resolve_device(args.device)
-    card = torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu"
-    out = {"date": date.today().isoformat(), "card": card,
-           "command": shlex.join(["python", "scripts/scene_sizes.py", *(sys.argv[1:] if argv is None else argv)]),
+    out = {"date": date.today().isoformat(), "card": cli.card_name(device),
+           "command": cli.command_line("python scripts/scene_sizes.py", argv),
            "task": task.name, "checkpoint": str(ckpt) if ckpt else "random actions N(0, 1)",
            **scene_sizes(task, ckpt, args.num_envs, args.steps, device)}
     c, r = out["contacts_per_world"], out["constraint_rows_per_world"]

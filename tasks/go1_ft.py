@@ -2,6 +2,8 @@
 [-5, 5] cm, rigid-body randomisation, all of Table I (heuristic terms included), and the privileged parameters
 mu for E_theta and the critic, the 30-step history for E_phi."""
 
+import dataclasses
+
 from ftnet.config import (
     AdaptorCfg, EnvCfg, ObservationsCfg, RewardsCfg, SimCfg, TaskCfg, TerminationCfg, TrainCfg,
 )
@@ -21,8 +23,8 @@ TASK = TaskCfg(
         # a complete failure makes the robot collapse; it must learn to get up, so touching the ground with the
         # trunk or a thigh does not end the episode, only tipping over does
         termination=TerminationCfg(body_contact=False, max_tilt=1.2),
-        # the heightfield makes more contacts than a plane (measured: at most ~6 per world while flailing);
-        # overflow is logged as Sim/overflow_worlds
+        # the heightfield makes more contacts than a plane (measured: at most 11 contacts and 44 constraint rows
+        # per world, docs/results/scene_sizes.json); overflow is logged as Sim/overflow_worlds
         sim=SimCfg(nconmax=32, njmax=128),
     ),
     # FT-Net: pi and E_theta by PPO, E_phi regressed concurrently (Fig. 2); the critic also sees mu. PPO ends
@@ -35,3 +37,13 @@ TASK = TaskCfg(
         critic_obs_groups=("critic", "privileged"),
     ),
 )
+
+
+def with_heuristics(name: str, heuristics: str, description: str) -> TaskCfg:
+    """go1_ft with another set of heuristic terms (``RewardsCfg.heuristics``: a variant of
+    ``ftnet.rewards.HEURISTIC_WEIGHTS``), under its own task and experiment name."""
+    return dataclasses.replace(
+        TASK, name=name, description=description,
+        env=dataclasses.replace(TASK.env, rewards=dataclasses.replace(TASK.env.rewards, heuristics=heuristics)),
+        train=dataclasses.replace(TASK.train, experiment_name=name),
+    )

@@ -33,6 +33,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import gc
+import glob
 import json
 import os
 import subprocess
@@ -46,7 +47,7 @@ os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
 import torch
 
 from ftnet.capture import failure_text
-from ftnet.cli import write_json
+from ftnet.cli import card_name, write_json
 
 
 def _sync(device: str) -> None:
@@ -437,7 +438,7 @@ def bench_concurrent(task_name: str, num_envs: int, device: str, iterations: int
             raise RuntimeError(f"concurrent run {i} of {runs} exited {rc}: {logs[i][-800:]}")
         summaries = []
         for i in range(runs):
-            (path,) = [os.path.join(r, "summary.json") for r in _run_dirs(logdir, f"_c{runs}_{i}")]
+            (path,) = glob.glob(os.path.join(logdir, "*", f"*_c{runs}_{i}", "summary.json"))
             with open(path) as f:
                 summaries.append(json.load(f))
     steps = [s["env_steps"] for s in summaries]
@@ -446,12 +447,6 @@ def bench_concurrent(task_name: str, num_envs: int, device: str, iterations: int
             "aggregate_steps_per_s": sum(steps) / max(learn),
             "per_run_steps_per_s": [s["steps_per_s"] for s in summaries],
             "learn_time_s": learn, "wall_time_s": wall, "path": summaries[0]["path"]}
-
-
-def _run_dirs(logdir: str, suffix: str) -> list[str]:
-    """Run directories ``<logdir>/<experiment>/*<suffix>``."""
-    return [os.path.join(logdir, e, r) for e in sorted(os.listdir(logdir)) if os.path.isdir(os.path.join(logdir, e))
-            for r in sorted(os.listdir(os.path.join(logdir, e))) if r.endswith(suffix)]
 
 
 def row_path(cuda_graph_ppo: bool, capture_env_step: bool) -> str:
@@ -490,11 +485,11 @@ def main(argv: list[str] | None = None) -> dict:
     device = args.device or ("cuda:0" if torch.cuda.is_available() else "cpu")
     if device == "cpu":
         torch.set_num_threads(1)
-    card = torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu"
-    if device.startswith("cuda") and not args.no_cuda_graph:  # train.py's default path on CUDA
-        args.cuda_graph_ppo = args.capture_env_step = True
-    elif args.no_cuda_graph:
+    card = card_name(device)
+    if args.no_cuda_graph:
         args.cuda_graph_ppo = args.capture_env_step = False
+    elif device.startswith("cuda"):  # train.py's default path on CUDA
+        args.cuda_graph_ppo = args.capture_env_step = True
     ppo = {}  # the PPO loop alone first: the cheapest figures, kept if the run is cut short
     check = None
     checks: dict = {}

@@ -208,6 +208,19 @@ def task_and_checkpoint(task_name: str | None, load_run: str | None, logdir: str
     return task, resolve_checkpoint(resolve_run(load_run, experiment_dir(logdir, task)), checkpoint)
 
 
+def card_name(device: str) -> str:
+    """The card a figure was measured on, for its JSON: the CUDA device's name, or "cpu"."""
+    return torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu"
+
+
+def command_line(program: str, argv: list[str] | None = None) -> str:
+    """The command a result JSON records: ``program`` (e.g. "python -m ftnet.eval") and its arguments (``argv``,
+    else this process's), shell-quoted."""
+    import shlex
+
+    return shlex.join([*program.split(), *(sys.argv[1:] if argv is None else argv)])
+
+
 def write_json(path: str | None, out: dict) -> None:
     """Write a script's figures to ``path`` (its ``--json``), if one was given."""
     if path:

@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import sys
 from datetime import date
 from pathlib import Path
 
@@ -162,11 +161,9 @@ def main(argv: list[str] | None = None) -> dict:
         r["task"], r["checkpoint"] = task.name, str(ckpt)
         results[name] = r
         print(f"[ftnet] {name}: " + ", ".join(f"{k} {r[k]:.3f}" for k in ("FD_0.3", "FD_0.1", "SsR", "DynR", "FTL")))
-    import torch
-
-    card = torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu"
+    card = cli.card_name(device)
     groups = table_groups({name: task for name, task, _ in resolved}, args.title)
-    command = "python -m ftnet.eval " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = cli.command_line("python -m ftnet.eval", argv)
     out = {"date": date.today().isoformat(), "device": device, "card": card, "command": command, "latent": args.latent,
            "protocol": dataclasses.asdict(cfg), "variants": results, "tables": dict(groups)}
     path = Path(args.out)
