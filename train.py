@@ -41,6 +41,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--run_name", default="", help="suffix of the run directory name")
     p.add_argument("--resume", action="store_true", help="continue from --load_run / --checkpoint")
     p.add_argument("--save_interval", type=int, default=None, help="iterations between checkpoints (task's: 50)")
+    p.add_argument("--critic_warmup", type=int, default=0, metavar="N",
+                   help="with --resume: the first N PPO iterations train the critic alone, the actor kept as loaded "
+                        "(for fine-tuning a policy-only checkpoint such as pretrained/<task>, whose critic is fresh)")
     p.add_argument("--adaptor_only", type=int, default=None, metavar="N",
                    help="FT-Net tasks, with --resume: no PPO; N iterations of the adaptor phase on the loaded policy "
                         "(rollouts driven by E_phi, E_phi regressed on E_theta's latent)")
@@ -122,6 +125,10 @@ def main(argv: list[str] | None = None) -> Path:
             cli.fail(f"--adaptor_only: task {task.name} has no adaptor (not an FT-Net policy)")
     if args.adaptor_iterations is not None and args.adaptor_iterations < 0:
         cli.fail(f"--adaptor_iterations must be at least 0, got {args.adaptor_iterations}")
+    if args.critic_warmup < 0:
+        cli.fail(f"--critic_warmup must be at least 0, got {args.critic_warmup}")
+    if args.critic_warmup and not args.resume:
+        cli.fail("--critic_warmup needs --resume (the policy whose critic is warmed up)")
     if args.save_interval is not None and args.save_interval < 1:
         cli.fail(f"--save_interval must be at least 1, got {args.save_interval}")
     rewards = cli.reward_overrides(args.reward)
@@ -183,7 +190,7 @@ def main(argv: list[str] | None = None) -> Path:
     runner = FTNetRunner(env, rsl_cfg, log_dir=str(log_dir) if is_main else None, device=device,
                          adaptor_iterations=after,
                          adaptor_faults=adaptor.faults if adaptor is not None else None,
-                         task_name=task.name)
+                         task_name=task.name, critic_warmup=args.critic_warmup)
     if resume_path is not None:
         try:
             runner.load(str(resume_path), map_location=device)

@@ -34,7 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "src"), str(ROOT), str(ROOT / "scripts")]
 
-from ftnet.cli import checkpoint_iteration, command_line  # noqa: E402
+from ftnet.cli import card_name, checkpoint_iteration, command_line  # noqa: E402
 from ftnet.rewards import weights_by_share  # noqa: E402
 
 HEURISTIC_TERMS = ("vhip_angle", "vhip_acceleration", "support_polygon_distance")
@@ -198,7 +198,7 @@ def main(argv: list[str] | None = None) -> dict:
             tar.add(Path(tmp) / f"{name}_curve.json", f"{name}/curve.json")
     import torch
 
-    out = {"card": torch.cuda.get_device_name(0) if torch.cuda.is_available() else "cpu",
+    out = {"card": card_name("cuda" if torch.cuda.is_available() else "cpu"),
            "date": time.strftime("%Y-%m-%d"), "command": command_line("python scripts/screen.py", argv),
            "num_envs": args.num_envs, "iterations": args.iterations, "seconds": round(time.monotonic() - t0, 1),
            "runs": records}

@@ -208,6 +208,30 @@ def test_policy_only_checkpoint_acts_like_the_full_one(ft_run, ft_flat_env, ft_t
     assert (d / "model_2.pt").exists()
 
 
+def test_critic_warmup_moves_the_critic_alone_then_the_actor(ft_run, tmp_path):
+    """train.py --critic_warmup 1 on an actor-only checkpoint, 2 iterations: after the first the actor (pi, std,
+    E_theta, E_phi) is bit-identical to the loaded one and the fresh critic has moved; the second moves the actor."""
+    from ftnet.runner import policy_checkpoint
+
+    actor_only = policy_checkpoint(ft_run / "model_1.pt", tmp_path / "actor" / "model_1.pt", critic=False)
+    d = train.main(["--task", "go1_ft", "--num_envs", "4", "--device", "cpu", "--logdir", str(tmp_path),
+                    "--resume", "--load_run", str(actor_only.parent), "--critic_warmup", "1", "--max_iterations", "2",
+                    "--save_interval", "1", "--adaptor_iterations", "0", "--seed", "5", "--run_name", "warm"])
+    loaded = torch.load(actor_only, weights_only=False)["actor_state_dict"]
+    warm, after = (torch.load(d / f"model_{i}.pt", weights_only=False) for i in (2, 3))
+    assert all(torch.equal(v, warm["actor_state_dict"][k]) for k, v in loaded.items())
+    assert any(not torch.equal(v, after["actor_state_dict"][k]) for k, v in loaded.items())
+    assert any(not torch.equal(v, after["critic_state_dict"][k]) for k, v in warm["critic_state_dict"].items())
+    # without the warm-up, the first iteration already moves the actor (the check above is not vacuous)
+    d = train.main(["--task", "go1_ft", "--num_envs", "4", "--device", "cpu", "--logdir", str(tmp_path),
+                    "--resume", "--load_run", str(actor_only.parent), "--max_iterations", "1",
+                    "--adaptor_iterations", "0", "--seed", "5", "--run_name", "cold"])
+    cold = torch.load(d / "model_2.pt", weights_only=False)["actor_state_dict"]
+    assert any(not torch.equal(v, cold[k]) for k, v in loaded.items())
+    with pytest.raises(SystemExit):
+        train.main(["--task", "go1_ft", "--device", "cpu", "--critic_warmup", "3"])  # needs --resume
+
+
 def test_sync_free_gaussian_draws_torch_normals_actions_bit_for_bit():
     """SyncFreeGaussian samples what rsl-rl's GaussianDistribution samples from the same seed (torch.normal is
     normal_(0, 1) scaled by std and shifted by the mean), leaves the random stream where it leaves it, and needs no

@@ -233,7 +233,8 @@ class FTNetRunner(OnPolicyRunner):
     that are written atomically and carry the task name and the random-number state."""
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu",
-                 adaptor_iterations: int = 0, task_name: str | None = None, adaptor_faults=None) -> None:
+                 adaptor_iterations: int = 0, task_name: str | None = None, adaptor_faults=None,
+                 critic_warmup: int = 0) -> None:
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
         self.logger = DeviceLogger(log_dir=log_dir, cfg=self.cfg, env_cfg=self.env.cfg, num_envs=self.env.num_envs,
                                    is_distributed=self.is_distributed, gpu_world_size=self.gpu_world_size,
@@ -242,6 +243,8 @@ class FTNetRunner(OnPolicyRunner):
         self.adaptor_faults = adaptor_faults
         """A FaultCfg for the adaptor phase's rollouts (AdaptorCfg.faults), None: the env's own."""
         self.task_name = task_name
+        self.critic_warmup = critic_warmup
+        """PPO iterations, from the next one on, that train the critic alone (:meth:`learn`)."""
         self.logger.git_status_repos = []
 
     # --- checkpoints ---------------------------------------------------------------------------------------------
@@ -273,7 +276,9 @@ class FTNetRunner(OnPolicyRunner):
         if load_cfg is None and "optimizer_state_dict" not in loaded:  # a policy-only checkpoint (POLICY_KEYS)
             load_cfg = {"actor": True, "critic": "critic_state_dict" in loaded, "optimizer": False, "iteration": True}
             if not load_cfg["critic"]:
-                print(f"[ftnet] {path} is actor-only: the critic keeps its fresh initialisation", flush=True)
+                then = (f"trains alone for the first {self.critic_warmup} iterations" if self.critic_warmup
+                        else "keeps its fresh initialisation (train.py --critic_warmup N trains it alone first)")
+                print(f"[ftnet] {path} is actor-only: the critic {then}", flush=True)
         try:
             if self.alg.load(loaded, load_cfg, strict):
                 self.current_learning_iteration = loaded["iter"]
@@ -296,9 +301,34 @@ class FTNetRunner(OnPolicyRunner):
         return isinstance(self.alg, FTNetPPO)
 
     def learn(self, num_learning_iterations: int, init_at_random_ep_len: bool = False) -> None:
-        super().learn(num_learning_iterations, init_at_random_ep_len)
+        """rsl-rl's PPO iterations (the first ``critic_warmup`` of them on the critic alone), then the adaptor
+        phase where the task has one."""
+        if self.critic_warmup > 0:
+            self.alg.update = self._critic_only_update(self.alg.update)  # until the warm-up is spent
+        try:
+            super().learn(num_learning_iterations, init_at_random_ep_len)
+        finally:
+            self.alg.__dict__.pop("update", None)
         if self.is_ftnet and self.adaptor_iterations > 0:
             self.learn_adaptor(self.adaptor_iterations)
+
+    def _critic_only_update(self, update):
+        """``update`` with the actor (pi, its std and normaliser, E_theta and E_phi) put back as it was after each
+        call, while ``critic_warmup`` lasts: PPO's losses and the critic's steps are PPO's own, only the actor does
+        not move. For fine-tuning a policy-only checkpoint (``train.py --critic_warmup``), whose fresh critic would
+        otherwise steer the policy by its untrained values. The actor's Adam moments do accumulate meanwhile."""
+        actor = self.alg.actor
+
+        def critic_only() -> dict[str, float]:
+            if self.critic_warmup <= 0:
+                return update()
+            kept = {k: v.clone() for k, v in actor.state_dict().items()}
+            losses = update()
+            actor.load_state_dict(kept)  # in place: a recorded graph keeps reading the same tensors
+            self.critic_warmup -= 1
+            return losses
+
+        return critic_only
 
     def adapt(self, iterations: int) -> None:
         """Only the adaptor phase, on the policy loaded: ``iterations`` of :meth:`learn_adaptor` from random episode
