@@ -178,7 +178,7 @@ def main(argv: list[str] | None = None) -> Path:
             json.dump(
                 {"task": task.name, "device": device, "world_size": world, "env": to_dict(env_cfg),
                  "train": to_dict(train_cfg), "rsl_rl": rsl_cfg,
-                 "resumed_from": str(resume_path) if resume_path else None},
+                 "resumed_from": str(resume_path) if resume_path else None, "critic_warmup": args.critic_warmup},
                 f, indent=2,
             )
 

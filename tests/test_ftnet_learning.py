@@ -217,6 +217,7 @@ def test_critic_warmup_moves_the_critic_alone_then_the_actor(ft_run, tmp_path):
     d = train.main(["--task", "go1_ft", "--num_envs", "4", "--device", "cpu", "--logdir", str(tmp_path),
                     "--resume", "--load_run", str(actor_only.parent), "--critic_warmup", "1", "--max_iterations", "2",
                     "--save_interval", "1", "--adaptor_iterations", "0", "--seed", "5", "--run_name", "warm"])
+    assert json.loads((d / "config.json").read_text())["critic_warmup"] == 1
     loaded = torch.load(actor_only, weights_only=False)["actor_state_dict"]
     warm, after = (torch.load(d / f"model_{i}.pt", weights_only=False) for i in (2, 3))
     assert all(torch.equal(v, warm["actor_state_dict"][k]) for k, v in loaded.items())
