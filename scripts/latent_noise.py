@@ -40,10 +40,9 @@ def latent_noise(task, checkpoint, radius: float, trials: int = 64, device: str 
 
     actor.encoder_latent = with_error  # the policy's forward reads the latent through this method
     dyn = recovery_trials(env, policy, (cfg.speed, 0.0, 0.0), cfg, cfg.walk_s)
-    return {"radius": radius, "DynR_per_leg": per_leg(dyn["recovered"]),
-            "FTL_per_leg": per_leg(fault_tolerant(dyn, cfg)),
-            "DynR": 100.0 * float(dyn["recovered"].float().mean()),
-            "FTL": 100.0 * float(fault_tolerant(dyn, cfg).float().mean())}
+    ftl = fault_tolerant(dyn, cfg)
+    return {"radius": radius, "DynR_per_leg": per_leg(dyn["recovered"]), "FTL_per_leg": per_leg(ftl),
+            "DynR": 100.0 * float(dyn["recovered"].float().mean()), "FTL": 100.0 * float(ftl.float().mean())}
 
 
 def main(argv: list[str] | None = None) -> dict:

@@ -554,10 +554,8 @@ def main(argv: list[str] | None = None) -> dict:
                       f"{r['train_stock_update_s_per_iter']:.3f} s per iteration", flush=True)
             _write(args, card, rows, check, checks)
     concurrent = []
-    for k in args.concurrent:
-        if not args.tasks:
-            break
-        flags = (("--no_cuda_graph",) if args.no_cuda_graph else ()) + tuple(f"--sim={x}" for x in args.sim)
+    flags = (("--no_cuda_graph",) if args.no_cuda_graph else ()) + tuple(f"--sim={x}" for x in args.sim)
+    for k in args.concurrent if args.tasks else ():
         concurrent.append(bench_concurrent(args.tasks[0], args.num_envs[0], device, args.concurrent_iterations, k,
                                            flags))
         c = concurrent[-1]
