@@ -174,3 +174,93 @@ def test_table_groups_split_table2_from_the_heuristic_benchmark():
     # two benchmark variants and no row with FT-Net's heuristic terms: the benchmark table alone, no empty Table II
     pair = {n: tasks[n] for n in ("gcpo", "acdr")}
     assert table_groups(pair, "T") == [(HEURISTIC_BENCHMARK_TITLE, ["gcpo", "acdr"])]
+
+
+def _seed_row(seed, ssr, dyn_fr, duty_rr, feet, fd):
+    """An evaluate() row by hand: 64 trials per rate, FR's DynR as given and the other legs' 100 %."""
+    legs = ("FR", "FL", "RR", "RL")
+    dyn = {"FR": dyn_fr, "FL": 100.0, "RR": 100.0, "RL": 100.0}
+    rates = {"SsR": ssr, "DynR": sum(dyn.values()) / 4, "FTL": sum(dyn.values()) / 4,
+             "per_leg": {"SsR": dict.fromkeys(legs, ssr), "DynR": dyn, "FTL": dyn}}
+    gait = {"feet_in_use": feet, "duty": {"FR": 0.6, "FL": 0.6, "RR": duty_rr, "RL": 0.5},
+            "load_n": dict.fromkeys(legs, 30.0), "mean_vx": 0.3, "yaw_rate": 0.01}
+    return {"seed": seed, "checkpoint": f"s{seed}/model_9.pt", "FD_0.3": fd, "FD_0.1": 2 * fd, **rates,
+            "gait": gait, "encoder": {**rates, "SsR": 100.0}}
+
+
+def test_a_variant_over_seeds_is_their_mean_with_pooled_intervals_and_spread():
+    """Seed 1: SsR 100 %, FR's DynR 0 % (DynR 75 %), RR held up (duty 0, 3 feet in use); seed 2: SsR 50 %, every
+    leg 100 %, four feet. The row: SsR 75 %, with the Wilson interval of 96 of 128 pooled trials: p = 0.75,
+    centre 0.75 + 1.96^2 / 256 = 0.76501, half-width 1.96 sqrt(0.75 * 0.25 / 128 + 1.96^2 / 65536) = 0.07650,
+    scale 1 + 1.96^2 / 128 = 1.03001: [66.8, 81.7]. DynR (75 + 100) / 2 = 87.5, FR's 50 %; FD the mean; RR's duty
+    the mean 0.25 and its minimum 0; the row walks on 3 feet, the fewest of its seeds."""
+    from ftnet.evaluation import EvalCfg, over_seeds
+
+    rows = [_seed_row(1, 100.0, 0.0, 0.0, 3, 0.2), _seed_row(2, 50.0, 100.0, 0.5, 4, 0.4)]
+    r = over_seeds(rows, EvalCfg())
+    assert r["SsR"] == 75.0 and r["SsR_ci95"] == pytest.approx([66.8, 81.7], abs=0.05)
+    assert r["DynR"] == 87.5 and r["per_leg"]["DynR"]["FR"] == 50.0 and r["per_leg"]["DynR"]["FL"] == 100.0
+    assert r["FD_0.3"] == pytest.approx(0.3) and r["FD_0.1"] == pytest.approx(0.6)
+    assert r["spread"]["SsR"] == [50.0, 100.0] and r["spread"]["per_leg"]["DynR"]["FR"] == [0.0, 100.0]
+    assert r["spread"]["FD_0.3"] == [0.2, 0.4] and r["spread"]["feet_in_use"] == [3, 4]
+    g = r["gait"]
+    assert g["feet_in_use"] == 3 and g["feet_in_use_per_seed"] == [3, 4]
+    assert g["duty"]["RR"] == pytest.approx(0.25) and g["duty_min"]["RR"] == 0.0 and g["duty_min"]["FR"] == 0.6
+    assert r["encoder"]["SsR"] == 100.0 and r["encoder"]["SsR_ci95"] == pytest.approx([97.1, 100.0], abs=0.05)
+    assert r["spread"]["encoder"]["DynR"] == [75.0, 100.0]
+    assert [s["seed"] for s in r["seeds"]] == [1, 2]
+    one = over_seeds(rows[:1], EvalCfg())  # one seed: its own figures, interval over its 64 trials
+    assert one["SsR"] == 100.0 and one["SsR_ci95"] == pytest.approx([94.3, 100.0], abs=0.05)
+    assert one["gait"]["duty"] == rows[0]["gait"]["duty"] and one["spread"]["DynR"] == [75.0, 75.0]
+
+
+def test_several_seed_row_prints_spread_and_each_seeds_feet():
+    from ftnet.eval import markdown_table
+    from ftnet.evaluation import EvalCfg, over_seeds
+
+    r = over_seeds([_seed_row(1, 100.0, 0.0, 0.0, 3, 0.2), _seed_row(2, 50.0, 100.0, 0.5, 4, 0.4)], EvalCfg())
+    md = markdown_table({"ftnet": r}, "T")
+    assert ("| ftnet (2 seeds) | 0.300 (0.20-0.40) | 0.600 (0.40-0.80) | 75.0 [66.8, 81.7] (50.0-100.0) | "
+            "87.5 [80.7, 92.2] (75.0-100.0) |") in md
+    assert "| 3, 4: min 0.60 / 0.60 / 0.00 / 0.50 | 100.0 / 87.5 / 87.5 |" in md and "E_theta(mu)" in md
+
+
+def test_variant_names_several_trainings():
+    from ftnet.eval import parse_variant
+
+    assert parse_variant("ftnet=go1_ft:run_a,go1_ft:run_b") == ("ftnet", [("go1_ft", "run_a"), ("go1_ft", "run_b")])
+    assert parse_variant("acdr=go1_ft_acdr") == ("acdr", [("go1_ft_acdr", None)])
+    assert parse_variant("ftnet=pretrained/go1_ft,pretrained/go1_ft_s2") == (
+        "ftnet", [(None, "pretrained/go1_ft"), (None, "pretrained/go1_ft_s2")])
+
+
+def test_checkpoint_seed_from_the_checkpoint_or_its_config(tmp_path):
+    from ftnet.cli import checkpoint_seed
+
+    torch.save({"task": "go1_ft", "seed": 7}, tmp_path / "a.pt")
+    assert checkpoint_seed(tmp_path / "a.pt") == 7
+    run = tmp_path / "run"
+    run.mkdir()
+    torch.save({"task": "go1_ft"}, run / "model_9.pt")
+    assert checkpoint_seed(run / "model_9.pt") is None
+    (run / "config.json").write_text(json.dumps({"task": "go1_ft", "env": {"seed": 3}}))
+    assert checkpoint_seed(run / "model_9.pt") == 3
+    assert checkpoint_seed(ROOT / "pretrained" / "go1_ft_s2" / "model_1149.pt") == 2
+
+
+def test_seeds_of_an_ftnet_variant_end_to_end(tmp_path):
+    """Two trainings of go1_ft (seeds 3 and 4, one iteration each) as one variant, with E_theta's rates beside."""
+    import train
+    from ftnet import eval as ftnet_eval
+
+    logdir = tmp_path / "logs"
+    for seed in (3, 4):
+        train.main(["--task", "go1_ft", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--seed",
+                    str(seed), "--logdir", str(logdir), "--run_name", f"s{seed}", "--adaptor_iterations", "0"])
+    out = ftnet_eval.main(["--variant", "ftnet=go1_ft:s3,go1_ft:s4", "--logdir", str(logdir), "--device", "cpu",
+                           "--out", str(tmp_path / "t"), "--quick", "--with_encoder"])
+    row = out["variants"]["ftnet"]
+    assert [s["seed"] for s in row["seeds"]] == [3, 4] and len(row["checkpoint"]) == 2
+    assert set(row["seeds"][0]["encoder"]) >= {"SsR", "DynR", "FTL", "per_leg"} and "encoder" in row
+    assert row["SsR"] == pytest.approx((row["seeds"][0]["SsR"] + row["seeds"][1]["SsR"]) / 2)
+    assert "| ftnet (2 seeds) |" in (tmp_path / "t.md").read_text()

@@ -192,6 +192,19 @@ def checkpoint_task(path: Path) -> str | None:
     return loaded.get("task") if isinstance(loaded, dict) else None
 
 
+def checkpoint_seed(path: Path) -> int | None:
+    """The seed a checkpoint was trained with: its "seed" entry, else the ``config.json`` that train.py wrote
+    beside it (``env.seed``), else None."""
+    loaded = torch.load(path, map_location="cpu", weights_only=False)
+    if isinstance(loaded, dict) and loaded.get("seed") is not None:
+        return int(loaded["seed"])
+    config = Path(path).parent / "config.json"
+    if config.is_file():
+        seed = json.loads(config.read_text()).get("env", {}).get("seed")
+        return None if seed is None else int(seed)
+    return None
+
+
 def task_and_checkpoint(task_name: str | None, load_run: str | None, logdir: str, checkpoint: int,
                         default_task: str = "go1_flat") -> tuple[TaskCfg, Path]:
     """The task and checkpoint that play and evaluation load. ``load_run`` is a run name or 'latest' under

@@ -2,17 +2,22 @@
 
     python -m ftnet.eval --variant ftnet=go1_ft --variant drparam=go1_ft_drparam:RUN --out docs/results/table2
     python -m ftnet.eval --variant ftnet=pretrained/go1_ft --out /tmp/go1_ft --quick
+    python -m ftnet.eval --variant ftnet=pretrained/go1_ft,pretrained/go1_ft_s2 --with_encoder --out /tmp/seeds
 
-Each ``--variant NAME=TASK[:RUN]`` (or ``NAME=DIR``, a directory of checkpoints) is evaluated with the protocols of :mod:`ftnet.evaluation` (RUN: a run name or
-path under ``--logdir``, default the latest run of the task). Writes ``OUT.json``
-(``{"variants": {NAME: {"FD_0.3", "FD_0.1", "SsR", "DynR", "FTL", "per_leg", ...}}, "protocol": {...}}``, rates in
-percent; ``per_leg``: SsR, DynR and FTL by the leg whose calf failed; ``gait``: the healthy gait at 0.35 m/s,
-``{"duty": {FR, FL, RR, RL}, "load_n": {...}, "feet_in_use", "yaw_rate", ...}``)
-and ``OUT.md``. Given variants of both kinds, the Markdown holds two tables, as the paper reports them: Table II
-(the policy inputs compared under FT-Net's reward: every variant whose task uses the "ftnet" heuristic terms) and
-the heuristic benchmark of Sec. IV-E (the heuristic terms compared with FT-Net's E_theta / E_phi policy: every
-variant whose task trains that architecture), go1_ft in both; see :func:`table_groups`. ``--quick`` shrinks every
-protocol (few trials, short horizons) for smoke tests.
+Each ``--variant NAME=TASK[:RUN]`` (or ``NAME=DIR``, a directory of checkpoints) is evaluated with the protocols
+of :mod:`ftnet.evaluation` (RUN: a run name or path under ``--logdir``, default the latest run of the task);
+``NAME=SPEC,SPEC,...`` gives one variant several trainings (seeds) of the same task. Writes ``OUT.json``
+(``{"variants": {NAME: {"FD_0.3", "FD_0.1", "SsR", "DynR", "FTL", "per_leg", "gait", "seeds", "spread", ...}},
+"protocol": {...}}``, rates in percent; ``per_leg``: SsR, DynR and FTL by the leg whose calf failed; ``gait``: the
+healthy gait at 0.35 m/s, ``{"duty": {FR, FL, RR, RL}, "load_n": {...}, "feet_in_use", "yaw_rate", ...}``). A
+variant's figures are the means over its seeds (:func:`ftnet.evaluation.over_seeds`), each rate with the 95 %
+interval of the pooled trials; ``seeds`` lists each seed's row (``seed``, ``checkpoint``, its figures and, with
+``--with_encoder``, ``encoder``: SsR / DynR / FTL with the privileged latent E_theta(mu)), ``spread`` the min and
+max over the seeds. And ``OUT.md``. Given variants of both kinds, the Markdown holds two tables, as the paper reports
+them: Table II (the policy inputs compared under FT-Net's reward: every variant whose task uses the "ftnet"
+heuristic terms) and the heuristic benchmark of Sec. IV-E (the heuristic terms compared with FT-Net's E_theta /
+E_phi policy: every variant whose task trains that architecture), go1_ft in both; see :func:`table_groups`.
+``--quick`` shrinks every protocol (few trials, short horizons) for smoke tests.
 """
 
 from __future__ import annotations
@@ -24,22 +29,27 @@ from datetime import date
 from pathlib import Path
 
 from ftnet import cli
-from ftnet.evaluation import EvalCfg, evaluate, terrain_success
+from ftnet.evaluation import EvalCfg, evaluate, over_seeds, recovery_rates, terrain_success
 
 QUICK = dict(fd_trials_per_leg=1, fd_timeout_s=1.0, ssr_trials=4, dyn_trials=4, onset_s=0.2, recovery_s=0.2,
              hold_s=0.2, walk_s=0.4, gait_worlds=2, gait_steps=20)
 
 
-def parse_variant(text: str) -> tuple[str, str | None, str | None]:
-    """``NAME=TASK[:RUN]`` -> (NAME, TASK, RUN); ``NAME=DIR`` (a directory, e.g. pretrained/go1_ft) -> (NAME, None,
-    DIR): the task is then the one the checkpoint was trained on."""
+def parse_variant(text: str) -> tuple[str, list[tuple[str | None, str | None]]]:
+    """``NAME=SPEC[,SPEC...]`` -> (NAME, [(TASK, RUN), ...]), one pair per training (seed) of the variant. A SPEC is
+    ``TASK[:RUN]`` or a directory (e.g. pretrained/go1_ft), which gives (None, DIR): the task is then the one the
+    checkpoint was trained on."""
     if "=" not in text:
-        cli.fail(f"--variant must be NAME=TASK[:RUN] or NAME=DIR, got {text!r}")
+        cli.fail(f"--variant must be NAME=TASK[:RUN] or NAME=DIR (comma-separated for several seeds), got {text!r}")
     name, rest = text.split("=", 1)
-    if ":" not in rest and Path(rest).is_dir():
-        return name, None, rest
-    task, _, run = rest.partition(":")
-    return name, task, run or None
+    specs = []
+    for spec in rest.split(","):
+        if ":" not in spec and Path(spec).is_dir():
+            specs.append((None, spec))
+        else:
+            task, _, run = spec.partition(":")
+            specs.append((task, run or None))
+    return name, specs
 
 
 HEURISTIC_BENCHMARK_TITLE = "Heuristic benchmark (Sec. IV-E)"
@@ -84,25 +94,49 @@ def terrain_table(results: dict[str, dict]) -> str:
 def markdown_table(results: dict[str, dict], title: str, note: bool = True) -> str:
     head = ["variant", "FD alpha=0.3 [m]", "FD alpha=0.1 [m]", "SsR [%]", "DynR [%]", "FTL [%]",
             "healthy: feet in use, duty FR / FL / RR / RL"]
+    encoder = any("encoder" in r for r in results.values())
+    head += ["E_theta(mu): SsR / DynR / FTL [%]"] if encoder else []
     rows = [f"| {' | '.join(head)} |", f"|{'---|' * len(head)}"]
     for name, r in results.items():
-        rows.append(f"| {name} | {r['FD_0.3']:.3f} | {r['FD_0.1']:.3f} | {_rate(r, 'SsR')} | {_rate(r, 'DynR')} | "
-                    f"{_rate(r, 'FTL')} | {_gait(r)} |")
+        n = len(r.get("seeds", [None]))
+        label = f"{name} ({n} seeds)" if n > 1 else name
+        cells = [label, _fd(r, "FD_0.3"), _fd(r, "FD_0.1"), *(_rate(r, k) for k in ("SsR", "DynR", "FTL")), _gait(r)]
+        if encoder:
+            e = r.get("encoder")
+            cells.append(" / ".join(f"{e[k]:.1f}" for k in ("SsR", "DynR", "FTL")) if e else "-")
+        rows.append(f"| {' | '.join(cells)} |")
     text = ("\nRates: success % over the trials, with the 95 % Wilson interval in brackets "
-            "(`ftnet.evaluation.wilson_interval`).\n") if note else ""
+            "(`ftnet.evaluation.wilson_interval`); a row of several seeds gives their mean, the interval of their "
+            "pooled trials and, after it, the lowest and highest seed.\n") if note else ""
     return f"### {title}\n\n" + "\n".join(rows) + "\n" + text + terrain_table(results)
 
 
+def _spread(r: dict, key: str, fmt: str) -> str:
+    """`` (lo-hi)`` over a several-seed row's seeds, else nothing."""
+    lo_hi = r.get("spread", {}).get(key)
+    return f" ({lo_hi[0]:{fmt}}-{lo_hi[1]:{fmt}})" if lo_hi and len(r.get("seeds", [])) > 1 else ""
+
+
+def _fd(r: dict, key: str) -> str:
+    return f"{r[key]:.3f}" + _spread(r, key, ".2f")
+
+
 def _gait(r: dict) -> str:
-    """``4: 0.52 / 0.55 / 0.49 / 0.51``: feet in use and the duty factors of the healthy gait."""
+    """``4: 0.52 / 0.55 / 0.49 / 0.51``: feet in use and the duty factors of the healthy gait; over several seeds
+    ``3, 4: min 0.40 / ...``: each seed's feet in use and each foot's lowest duty factor."""
     g = r.get("gait")
-    return f"{g['feet_in_use']}: " + " / ".join(f"{v:.2f}" for v in g["duty"].values()) if g else "-"
+    if not g:
+        return "-"
+    if len(g.get("feet_in_use_per_seed", [])) > 1:
+        return (", ".join(str(f) for f in g["feet_in_use_per_seed"]) + ": min "
+                + " / ".join(f"{v:.2f}" for v in g["duty_min"].values()))
+    return f"{g['feet_in_use']}: " + " / ".join(f"{v:.2f}" for v in g["duty"].values())
 
 
 def _rate(r: dict, key: str) -> str:
     """``73.4 [61.5, 82.7]``: a rate with its 95 % interval where the result has one."""
     ci = r.get(f"{key}_ci95")
-    return f"{r[key]:.1f} [{ci[0]:.1f}, {ci[1]:.1f}]" if ci else f"{r[key]:.1f}"
+    return (f"{r[key]:.1f} [{ci[0]:.1f}, {ci[1]:.1f}]" if ci else f"{r[key]:.1f}") + _spread(r, key, ".1f")
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -114,6 +148,9 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--checkpoint", type=int, default=-1)
     p.add_argument("--device", default=None)
     p.add_argument("--latent", choices=("adaptor", "encoder"), default="adaptor")
+    p.add_argument("--with_encoder", action="store_true",
+                   help="for variants with an adaptor, also SsR / DynR / FTL with the privileged latent E_theta(mu) "
+                        "(each seed's 'encoder'), beside the --latent figures")
     p.add_argument("--out", required=True, help="output path without extension (.json and .md are written)")
     p.add_argument("--title", default="Table II (simulation)")
     p.add_argument("--quick", action="store_true", help="tiny protocols, for smoke tests only")
@@ -138,29 +175,42 @@ def main(argv: list[str] | None = None) -> dict:
             cli.fail(f"--trials must be a positive multiple of 4 (one trial per leg in turn), got {args.trials}")
         options.update(ssr_trials=args.trials, dyn_trials=args.trials, fd_trials_per_leg=max(1, args.trials // 16))
     cfg = EvalCfg(**{**QUICK, **options}) if args.quick else EvalCfg(**options)
-    variants = [parse_variant(v) for v in args.variant]
     resolved = []
-    for name, task_name, run in variants:  # check everything before the long part
-        task, ckpt = cli.task_and_checkpoint(task_name, run, args.logdir, args.checkpoint)
-        resolved.append((name, task, ckpt))
+    for name, specs in (parse_variant(v) for v in args.variant):  # check everything before the long part
+        seeds = [cli.task_and_checkpoint(task_name, run, args.logdir, args.checkpoint) for task_name, run in specs]
+        if len({task.name for task, _ in seeds}) > 1:
+            cli.fail(f"--variant {name}: its trainings are of different tasks ({[t.name for t, _ in seeds]})")
+        resolved.append((name, seeds[0][0], [ckpt for _, ckpt in seeds]))
 
     from ftnet.runner import CheckpointError, load_policy
 
-    results = {}
-    for name, task, ckpt in resolved:
-        def factory(env, task=task, ckpt=ckpt):
+    def factory_for(task, ckpt, latent):
+        def factory(env):
             try:
-                return load_policy(env, task, ckpt, device, args.latent, verbose=args.verbose)[1]
+                return load_policy(env, task, ckpt, device, latent, verbose=args.verbose)[1]
             except CheckpointError as e:
                 cli.fail(str(e))
+        return factory
 
-        print(f"[ftnet] evaluating {name}: {task.name} from {ckpt}")
-        r = evaluate(task, factory, device, cfg)
-        if args.terrains:
-            r["terrains"] = terrain_success(task, factory, device, cfg, tuple(args.terrains))
-        r["task"], r["checkpoint"] = task.name, str(ckpt)
-        results[name] = r
-        print(f"[ftnet] {name}: " + ", ".join(f"{k} {r[k]:.3f}" for k in ("FD_0.3", "FD_0.1", "SsR", "DynR", "FTL")))
+    results = {}
+    for name, task, ckpts in resolved:
+        rows = []
+        for ckpt in ckpts:
+            print(f"[ftnet] evaluating {name}: {task.name} from {ckpt}")
+            factory = factory_for(task, ckpt, args.latent)
+            r = {"seed": cli.checkpoint_seed(ckpt), "checkpoint": str(ckpt), **evaluate(task, factory, device, cfg)}
+            if args.terrains:
+                r["terrains"] = terrain_success(task, factory, device, cfg, tuple(args.terrains))
+            if args.with_encoder and args.latent != "encoder" and task.train.adaptor is not None:
+                r["encoder"] = recovery_rates(task, factory_for(task, ckpt, "encoder"), device, cfg)
+            rows.append(r)
+            print(f"[ftnet] {name} (seed {r['seed']}): "
+                  + ", ".join(f"{k} {r[k]:.3f}" for k in ("FD_0.3", "FD_0.1", "SsR", "DynR", "FTL")))
+        results[name] = {"task": task.name, "checkpoint": rows[0]["checkpoint"] if len(rows) == 1 else
+                         [r["checkpoint"] for r in rows], **over_seeds(rows, cfg)}
+        if len(rows) > 1:
+            print(f"[ftnet] {name}, mean of {len(rows)} seeds: "
+                  + ", ".join(f"{k} {results[name][k]:.3f}" for k in ("FD_0.3", "FD_0.1", "SsR", "DynR", "FTL")))
     card = cli.card_name(device)
     groups = table_groups({name: task for name, task, _ in resolved}, args.title)
     command = cli.command_line("python -m ftnet.eval", argv)

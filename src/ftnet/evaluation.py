@@ -257,6 +257,23 @@ def healthy_gait(env, policy, cfg: EvalCfg, steps: int = 500, skip: int = 100) -
             "reward_per_s": dict(zip(rm.names, (rm.episode_sums.mean(0) / (n * env.dt)).tolist()))}
 
 
+def recovery_rates(task, policy_factory, device: str, cfg: EvalCfg = EvalCfg()) -> dict:
+    """SsR, DynR and FTL [%] of one policy, each with its 95 % Wilson interval (``<rate>_ci95``) and ``per_leg``
+    (by the leg whose calf failed), and DynR's mean speed after the recovery window."""
+    out: dict = {}
+    env = make_eval_env(task, cfg.ssr_trials, device, cfg)
+    ssr = recovery_trials(env, policy_factory(env), (0.0, 0.0, 0.0), cfg, cfg.hold_s)
+    out["SsR"], out["SsR_ci95"] = rate_with_interval(ssr["recovered"])
+    env = make_eval_env(task, cfg.dyn_trials, device, cfg)
+    dyn = recovery_trials(env, policy_factory(env), (cfg.speed, 0.0, 0.0), cfg, cfg.walk_s)
+    out["DynR"], out["DynR_ci95"] = rate_with_interval(dyn["recovered"])
+    ftl = fault_tolerant(dyn, cfg)
+    out["FTL"], out["FTL_ci95"] = rate_with_interval(ftl)
+    out["DynR_mean_speed_after"] = dyn["mean_speed"].mean().item()
+    out["per_leg"] = {"SsR": per_leg(ssr["recovered"]), "DynR": per_leg(dyn["recovered"]), "FTL": per_leg(ftl)}
+    return out
+
+
 def evaluate(task, policy_factory, device: str, cfg: EvalCfg = EvalCfg()) -> dict:
     """All Table II metrics for one policy. ``policy_factory(env)`` returns the policy for an env."""
     out: dict = {}
@@ -266,18 +283,7 @@ def evaluate(task, policy_factory, device: str, cfg: EvalCfg = EvalCfg()) -> dic
         r = final_deviation(env, policy, alpha, cfg)
         out[f"FD_{alpha}"] = r["FD"]
         out[f"FD_{alpha}_detail"] = r
-    env = make_eval_env(task, cfg.ssr_trials, device, cfg)
-    policy = policy_factory(env)
-    ssr = recovery_trials(env, policy, (0.0, 0.0, 0.0), cfg, cfg.hold_s)
-    out["SsR"], out["SsR_ci95"] = rate_with_interval(ssr["recovered"])
-    env = make_eval_env(task, cfg.dyn_trials, device, cfg)
-    policy = policy_factory(env)
-    dyn = recovery_trials(env, policy, (cfg.speed, 0.0, 0.0), cfg, cfg.walk_s)
-    out["DynR"], out["DynR_ci95"] = rate_with_interval(dyn["recovered"])
-    ftl = fault_tolerant(dyn, cfg)
-    out["FTL"], out["FTL_ci95"] = rate_with_interval(ftl)
-    out["DynR_mean_speed_after"] = dyn["mean_speed"].mean().item()
-    out["per_leg"] = {"SsR": per_leg(ssr["recovered"]), "DynR": per_leg(dyn["recovered"]), "FTL": per_leg(ftl)}
+    out.update(recovery_rates(task, policy_factory, device, cfg))
     env = make_eval_env(task, cfg.gait_worlds, device, cfg)
     out["gait"] = healthy_gait(env, policy_factory(env), cfg, cfg.gait_steps, skip=min(100, cfg.gait_steps // 2))
     return out
@@ -341,3 +347,72 @@ def terrain_success(task, policy_factory, device: str, cfg: EvalCfg = EvalCfg(),
             fault_tolerant(dyn, cfg))
         out[kind] = {"DynR": dynr, "FTL": ftl_rate, "DynR_ci95": dynr_ci, "FTL_ci95": ftl_ci}
     return out
+
+
+RATE_TRIALS = {"SsR": "ssr_trials", "DynR": "dyn_trials", "FTL": "dyn_trials"}
+"""Each rate and the EvalCfg field that gives its number of trials."""
+
+
+def pooled_rate(rates: list[float], trials: int) -> tuple[float, list[float]]:
+    """The mean [%] of several seeds' rates, each over ``trials`` trials, and the 95 % Wilson interval of all their
+    trials pooled (seeds x trials): how well the mean is measured, not how far the seeds lie apart."""
+    successes = round(sum(r * trials / 100.0 for r in rates))
+    return sum(rates) / len(rates), list(wilson_interval(successes, trials * len(rates)))
+
+
+def _min_max(values) -> list[float]:
+    values = list(values)
+    return [min(values), max(values)]
+
+
+def _rates_over_seeds(rows: list[dict], cfg: EvalCfg) -> dict:
+    """SsR / DynR / FTL (pooled intervals) and per_leg means over seeds' :func:`recovery_rates` results."""
+    out: dict = {}
+    for key, field in RATE_TRIALS.items():
+        out[key], out[f"{key}_ci95"] = pooled_rate([r[key] for r in rows], getattr(cfg, field))
+    out["per_leg"] = {proto: {leg: sum(r["per_leg"][proto][leg] for r in rows) / len(rows) for leg in go1.LEGS}
+                      for proto in rows[0]["per_leg"]}
+    return out
+
+
+def _gait_over_seeds(gaits: list[dict]) -> dict:
+    """The seeds' healthy gaits in one: the mean duty factor and load of each foot, and, since a mean hides a foot
+    that one seed holds up, each foot's lowest duty factor and the fewest feet in use over the seeds."""
+    def mean(key, leg=None):
+        vals = [g[key] if leg is None else g[key][leg] for g in gaits]
+        return sum(vals) / len(vals)
+
+    return {"feet_in_use": min(g["feet_in_use"] for g in gaits),
+            "feet_in_use_per_seed": [g["feet_in_use"] for g in gaits],
+            "duty": {leg: mean("duty", leg) for leg in go1.LEGS},
+            "duty_min": {leg: min(g["duty"][leg] for g in gaits) for leg in go1.LEGS},
+            "load_n": {leg: mean("load_n", leg) for leg in go1.LEGS},
+            "mean_vx": mean("mean_vx"), "yaw_rate": mean("yaw_rate")}
+
+
+def over_seeds(rows: list[dict], cfg: EvalCfg) -> dict:
+    """One variant's row from its seeds' rows (each an :func:`evaluate` result, with ``seed`` and ``checkpoint``,
+    optionally ``encoder``: :func:`recovery_rates` with E_theta(mu), and ``terrains``).
+
+    The figures are the means over the seeds (FD, SsR, DynR, FTL, each leg's rates, the gait as
+    :func:`_gait_over_seeds`), each rate with the 95 % interval of the pooled trials; ``spread`` holds the min and
+    max of each figure over the seeds, ``seeds`` the rows themselves. One seed gives its own figures."""
+    out: dict = {f"FD_{a}": sum(r[f"FD_{a}"] for r in rows) / len(rows) for a in cfg.fd_alphas}
+    out.update(_rates_over_seeds(rows, cfg))
+    out["gait"] = _gait_over_seeds([r["gait"] for r in rows])
+    spread: dict = {k: _min_max(r[k] for r in rows) for k in [f"FD_{a}" for a in cfg.fd_alphas] + list(RATE_TRIALS)}
+    spread["per_leg"] = {proto: {leg: _min_max(r["per_leg"][proto][leg] for r in rows) for leg in go1.LEGS}
+                         for proto in rows[0]["per_leg"]}
+    spread["feet_in_use"] = _min_max(r["gait"]["feet_in_use"] for r in rows)
+    if all("encoder" in r for r in rows):
+        out["encoder"] = _rates_over_seeds([r["encoder"] for r in rows], cfg)
+        spread["encoder"] = {k: _min_max(r["encoder"][k] for r in rows) for k in RATE_TRIALS}
+    if all("terrains" in r for r in rows):
+        out["terrains"] = {}
+        for kind in rows[0]["terrains"]:
+            t = out["terrains"][kind] = {}
+            for key in ("DynR", "FTL"):
+                t[key], t[f"{key}_ci95"] = pooled_rate([r["terrains"][kind][key] for r in rows], cfg.dyn_trials)
+    out["spread"], out["seeds"] = spread, rows
+    return out
+

@@ -254,6 +254,7 @@ class FTNetRunner(OnPolicyRunner):
         saved["iter"] = self.current_learning_iteration
         saved["infos"] = infos
         saved["task"] = self.task_name
+        saved["seed"] = self.env.cfg.seed  # the training's seed (rank 0's under torchrun), for result tables
         saved["rng"] = {"torch": torch.get_rng_state(), "env": self.env.generator.get_state()}
         if torch.cuda.is_available():
             saved["rng"]["cuda"] = torch.cuda.get_rng_state_all()
@@ -416,7 +417,7 @@ class FTNetRunner(OnPolicyRunner):
         return jit_path, onnx_path, path / "adaptor.pt", path / "actor.pt"
 
 
-POLICY_KEYS = ("actor_state_dict", "critic_state_dict", "iter", "ftnet_iteration", "infos", "task")
+POLICY_KEYS = ("actor_state_dict", "critic_state_dict", "iter", "ftnet_iteration", "infos", "task", "seed")
 """What a policy-only checkpoint keeps (:func:`policy_checkpoint`): a third of a full one, without the optimisers."""
 
 
