@@ -59,8 +59,63 @@ def test_analysis_command(tmp_path):
     train.main(["--task", "go1_ft", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu",
                 "--adaptor_iterations", "0", "--logdir", str(logdir)])
     out = analysis.main(["--task", "go1_ft", "--logdir", str(logdir), "--device", "cpu", "--steps", "60",
-                         "--onset_s", "0.4", "--out", str(tmp_path / "fig")])
+                         "--onset_s", "0.4", "--trials", "8", "--out", str(tmp_path / "fig")])
     for name in ("fig4_tsne.png", "fig5b_alpha.png", "fig5c_attribution.png", "analysis.json"):
         assert (tmp_path / "fig" / name).is_file()
     assert 0.0 <= out["probe_accuracy"] <= 1.0
-    assert json.loads((tmp_path / "fig" / "analysis.json").read_text())["scenarios"][0] == "normal"
+    saved = json.loads((tmp_path / "fig" / "analysis.json").read_text())
+    assert saved["scenarios"][0] == "normal"
+    ident = saved["leg_identification"]
+    assert ident["trials"] == 8 and ident["scored_trials"] == 4 and set(ident["e_phi"]) == set(ident["e_theta"]) == {
+        "before", "0.0-0.25", "0.25-0.5", "0.5-1.0", "1.0-end", "per_leg", "named_as"}
+
+
+def test_identification_accuracy_by_time_since_onset():
+    """Synthetic latents, 8 trials (2 per leg), 100 steps of 0.02 s, onset at step 50: the latent is the 'normal'
+    code (0) before the onset and for the first 0.5 s after it, then the failed leg's code (1 + leg) on one axis
+    each, with small noise. Before the onset the probe names 'normal' (1.0); in the first 0.5 s after it the latent
+    still says normal while the label is the leg (0.0); from 0.5 s on the leg (1.0), every leg."""
+    from ftnet.analysis import identification_accuracy
+
+    g = torch.Generator().manual_seed(0)
+    t, n = 100, 8
+    since = ((torch.arange(t).view(-1, 1) - 50).float() * 0.02).expand(t, n)
+    legs = torch.arange(n) % 4
+    labels = torch.where(since >= 0, 1 + legs.view(1, -1), 0)
+    code = torch.where(since >= 0.5, 1 + legs.view(1, -1), 0)
+    latents = torch.nn.functional.one_hot(code, 5).float() * 3.0 + 0.05 * torch.randn(t, n, 5, generator=g)
+    valid = torch.ones(t, n, dtype=torch.bool)
+    valid[:10] = False  # left out, as the start transient is
+    test = (torch.arange(n) // 4) % 2 == 1
+    acc = identification_accuracy(latents, labels, since, valid, test, bins_s=(0.0, 0.25, 0.5))
+    assert acc["before"] == 1.0 and acc["0.0-0.25"] == 0.0 and acc["0.25-0.5"] == 0.0 and acc["0.5-end"] == 1.0
+    assert acc["per_leg"] == {"FR": 1.0, "FL": 1.0, "RR": 1.0, "RL": 1.0}
+    assert acc["named_as"]["RR"] == {"normal": 0.0, "FR": 0.0, "FL": 0.0, "RR": 1.0, "RL": 0.0}
+    # the scored FL trials' latents reading as FR's from 0.5 s on: FL is named FR, and FR stays right
+    fl = ((legs == 1) & test).view(1, -1) & (since >= 0.5)
+    swapped = torch.where(fl.unsqueeze(-1), torch.nn.functional.one_hot(torch.tensor(1), 5).float() * 3.0, latents)
+    acc = identification_accuracy(swapped, labels, since, valid, test, bins_s=(0.0, 0.25, 0.5))
+    assert acc["per_leg"]["FL"] == 0.0 and acc["named_as"]["FL"]["FR"] == 1.0 and acc["per_leg"]["FR"] == 1.0
+
+
+def test_a_delayed_latent_is_the_value_lag_steps_ago():
+    """scripts/latent_noise.py --delays: lag 2 over the values 0, 1, 2, 3, 4 gives 0, 0, 0, 1, 2 (the first value
+    until two steps have passed); lag 0 gives each value at once."""
+    from conftest import load_script
+
+    delayed = load_script("latent_noise").delayed
+    late = delayed(lambda x: x, 2)
+    assert [late(x) for x in range(5)] == [0, 0, 0, 1, 2]
+    now = delayed(lambda x: x, 0)
+    assert [now(x) for x in range(3)] == [0, 1, 2]
+
+
+def test_a_shrunk_latent_moves_part_of_the_way_from_the_first():
+    """beta 0.5 from a first value of 2: the values 2, 4, 10 read as 2, 3, 6; beta 1 leaves them as they are."""
+    from conftest import load_script
+
+    shrunk = load_script("latent_noise").shrunk
+    half = shrunk(lambda x: torch.tensor(float(x)), 0.5)
+    assert [half(x).item() for x in (2, 4, 10)] == [2.0, 3.0, 6.0]
+    whole = shrunk(lambda x: torch.tensor(float(x)), 1.0)
+    assert [whole(x).item() for x in (2, 4, 10)] == [2.0, 4.0, 10.0]

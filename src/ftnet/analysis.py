@@ -11,6 +11,11 @@
 * Fig. 5c: attribution of e_phi to the 30 history slices through the onset, by integrated gradients (an
   approximation of SHAP values, computed against an all-zeros history baseline, 32 steps), summed over the 49
   observation components, as a heat map of time step x history slot.
+* How soon the latent names the failed leg (issue #33's target for E_phi: >= 95 % from 1 s after a complete
+  failure): the dynamic-recovery trials of :mod:`ftnet.evaluation` (walking at 0.35 m/s, complete calf failure
+  at 2 s, world k on leg k % 4, E_phi driving as deployed); at every step e_phi and e_theta; a linear probe per
+  latent predicts "normal" before the onset and the failed leg after it, trained on half of each leg's trials
+  and scored on the other half, per time since the onset (:func:`identification_accuracy`).
 """
 
 from __future__ import annotations
@@ -74,6 +79,91 @@ def linear_probe_accuracy(latents: torch.Tensor, leg_labels: torch.Tensor) -> fl
     return float(clf.score(x_te.cpu().numpy(), y_te.cpu().numpy()))
 
 
+IDENT_BINS_S = (0.0, 0.25, 0.5, 1.0)
+"""Bins of time since the onset (s) that the identification accuracy is reported in; the last runs to the end of
+the recovery window."""
+
+
+def identification_accuracy(latents: torch.Tensor, labels: torch.Tensor, since_onset_s: torch.Tensor,
+                            valid: torch.Tensor, test_trials: torch.Tensor, bins_s=IDENT_BINS_S) -> dict:
+    """Held-out accuracy of a linear probe (logistic regression) naming the failed leg from a latent.
+
+    ``latents`` (T, N, D) for N trials over T steps; ``labels`` (T, N): 0 normal, 1-4 the failed leg (FR, FL, RR,
+    RL); ``since_onset_s`` (T, N), negative before the onset; ``valid`` (T, N) the steps to use; ``test_trials``
+    (N,) the trials scored, the others train. Returns ``before`` (healthy steps), one entry per bin of
+    ``bins_s`` (``"0.25-0.5"``, the last ``"1.0-end"``), and for the last bin ``per_leg`` and ``named_as`` (per
+    failed leg, the share of its steps the probe names normal, FR, FL, RR, RL), as fractions."""
+    from sklearn.linear_model import LogisticRegression
+
+    d = latents.shape[-1]
+    train = valid & ~test_trials.view(1, -1)
+    if labels[train].unique().numel() < 2:  # e.g. every training trial fell before its onset: nothing to learn
+        return {"before": None, **{f"{lo}-{'end' if hi == float('inf') else hi}": None
+                                   for lo, hi in zip(bins_s, [*bins_s[1:], float("inf")])},
+                "per_leg": dict.fromkeys(go1.LEGS), "named_as": {}}
+    clf = LogisticRegression(max_iter=2000).fit(latents[train].reshape(-1, d).cpu().numpy(),
+                                                labels[train].cpu().numpy())
+    test = valid & test_trials.view(1, -1)
+    correct = torch.zeros_like(valid)
+    predicted = torch.full_like(labels, -1)
+    predicted[test] = torch.as_tensor(clf.predict(latents[test].reshape(-1, d).cpu().numpy()), device=labels.device)
+    correct[test] = predicted[test] == labels[test]
+
+    def acc(mask):
+        m = mask & test
+        return float(correct[m].float().mean()) if m.any() else None
+
+    out = {"before": acc(since_onset_s < 0)}
+    edges = list(bins_s) + [float("inf")]
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        out[f"{lo}-{'end' if hi == float('inf') else hi}"] = acc((since_onset_s >= lo) & (since_onset_s < hi))
+    last = since_onset_s >= bins_s[-1]
+    out["per_leg"] = {leg: acc(last & (labels == i + 1)) for i, leg in enumerate(go1.LEGS)}
+    out["named_as"] = {}  # in the last bin: for each failed leg, the share of its steps given each name
+    for i, leg in enumerate(go1.LEGS):
+        m = last & test & (labels == i + 1)
+        if m.any():
+            out["named_as"][leg] = {name: float((predicted[m] == c).float().mean())
+                                    for c, name in enumerate(LEG_LABELS)}
+    return out
+
+
+def leg_identification(task, checkpoint, device: str, cfg: EvalCfg = EvalCfg(), trials: int = 64,
+                       skip_s: float = 1.0) -> dict:
+    """:func:`identification_accuracy` of e_phi and of e_theta through the dynamic-recovery trials, driven by E_phi.
+    Steps after a world's fall and the first ``skip_s`` of each trial (the start transient) are left out; odd
+    trials of each leg are scored, even ones train."""
+    from ftnet.evaluation import recovery_trials
+    from ftnet.runner import load_policy
+
+    env = make_eval_env(task, trials, device, cfg)
+    runner, policy = load_policy(env, task, checkpoint, device, latent="adaptor")
+    actor = runner.alg.get_policy()
+    steps = int((cfg.onset_s + cfg.onset_spread_s + cfg.recovery_s) / env.dt) + 2
+    e_phi = torch.zeros(steps, trials, actor.adaptor_latent(env.get_observations()).shape[-1], device=env.device)
+    e_theta = torch.zeros_like(e_phi)
+    valid = torch.zeros(steps, trials, dtype=torch.bool, device=env.device)
+    fallen_before = torch.zeros(trials, dtype=torch.bool, device=env.device)
+
+    def observe(k, obs, fell):
+        e_phi[k], e_theta[k] = actor.adaptor_latent(obs), actor.encoder_latent(obs)
+        valid[k] = ~fallen_before  # the step a world falls in still belongs to its trial
+        fallen_before.copy_(fell)
+
+    with torch.inference_mode():
+        dyn = recovery_trials(env, policy, (cfg.speed, 0.0, 0.0), cfg, 0.0, observe=observe)
+    k = torch.arange(steps, device=env.device).view(-1, 1)
+    onset = dyn["onset"].to(env.device).view(1, -1)
+    since = (k - onset).float() * env.dt
+    legs = torch.arange(trials, device=env.device) % 4
+    labels = torch.where(since >= 0, 1 + legs.view(1, -1), 0)
+    valid &= (k.float() * env.dt >= skip_s) & (k <= dyn["window_end"].to(env.device).view(1, -1))
+    test = (torch.arange(trials, device=env.device) // 4) % 2 == 1
+    return {"trials": trials, "scored_trials": int(test.sum()), "skip_s": skip_s, "bins_s": list(IDENT_BINS_S),
+            "e_phi": identification_accuracy(e_phi, labels, since, valid, test),
+            "e_theta": identification_accuracy(e_theta, labels, since, valid, test)}
+
+
 class ReestablishNet(nn.Module):
     """E_phi^R: e_phi -> (mean, std) of mu[:24]."""
 
@@ -121,8 +211,13 @@ def main(argv: list[str] | None = None) -> dict:
     cli.add_common_args(p)
     p.add_argument("--steps", type=int, default=500)
     p.add_argument("--onset_s", type=float, default=2.0, help="Fig. 5: failure onset within the trace (s)")
+    p.add_argument("--trials", type=int, default=64,
+                   help="leg identification: dynamic-recovery trials (a multiple of 8: each leg's trials half train, "
+                        "half scored)")
     p.add_argument("--out", required=True)
     args = p.parse_args(argv)
+    if args.trials < 8 or args.trials % 8:
+        cli.fail(f"--trials must be a positive multiple of 8, got {args.trials}")
     task, ckpt = cli.task_and_checkpoint(args.task, args.load_run, args.logdir, args.checkpoint, default_task="go1_ft")
     device = cli.resolve_device(args.device)
     cli.setup_torch(device)
@@ -190,8 +285,13 @@ def main(argv: list[str] | None = None) -> dict:
     fig.tight_layout()
     fig.savefig(out_dir / "fig5c_attribution.png", dpi=120)
     plt.close(fig)
-    result = {"task": task.name, "checkpoint": str(ckpt), "steps": args.steps, "probe_accuracy": acc,
-              "scenarios": [s[0] for s in sc], "majority_class_rate": 2.0 / 9.0}
+    ident = leg_identification(task, ckpt, device, EvalCfg(dyn_trials=args.trials), args.trials)
+    from datetime import date
+
+    result = {"date": date.today().isoformat(), "card": cli.card_name(device),
+              "command": cli.command_line("python -m ftnet.analysis", argv),
+              "task": task.name, "checkpoint": str(ckpt), "steps": args.steps, "probe_accuracy": acc,
+              "scenarios": [s[0] for s in sc], "majority_class_rate": 2.0 / 9.0, "leg_identification": ident}
     (out_dir / "analysis.json").write_text(json.dumps(result, indent=1))
     print(json.dumps(result))
     return result
