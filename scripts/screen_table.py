@@ -3,6 +3,10 @@
 
     python scripts/screen_table.py --screen screen.json --encoder eval_encoder.json --adaptor eval_adaptor.json \\
         --checkpoints docs/results/screen --json docs/results/heuristic_screen.json
+    python scripts/screen_table.py --screen screen.json --adaptor eval_with_encoder.json ...
+
+Without ``--encoder``, E_theta(mu)'s rates come from the adaptor evaluation's own ``encoder`` rows (``python -m
+ftnet.eval --with_encoder``: one evaluation instead of two, without E_theta's FD and gait).
 
 The eval variants must be named ``<row>_s<seed>`` as screen.py names the runs. Prints the Markdown table (one
 line per run, the rows' means under it) and, with ``--json``, writes the runs' figures together.
@@ -22,7 +26,8 @@ def run_rows(screen: dict, encoder: dict, adaptor: dict, checkpoints: str) -> li
     rows = []
     for r in screen["runs"]:
         name = f"{r['row']}_s{r['seed']}"
-        enc, ada = encoder["variants"].get(name), adaptor["variants"].get(name)
+        ada = adaptor["variants"].get(name)
+        enc = encoder["variants"].get(name) if encoder is not None else (ada or {}).get("encoder")
         if enc is None or ada is None:
             continue
         f = r["final_20_iterations"]
@@ -34,8 +39,8 @@ def run_rows(screen: dict, encoder: dict, adaptor: dict, checkpoints: str) -> li
             "train_duty": {leg: f.get(f"Gait/duty_{leg}") for leg in LEGS},
             "train_vhip_acceleration": f.get("Episode_Monitor/vhip_acceleration"),
             "train_tracking_lin_vel": f.get("Episode_Reward/tracking_lin_vel"),
-            "gait_encoder": enc["gait"], "gait_adaptor": ada["gait"],
-            "encoder": {k: enc[k] for k in ("SsR", "DynR", "FTL", "FD_0.3", "FD_0.1", "per_leg")},
+            "gait_encoder": enc.get("gait"), "gait_adaptor": ada["gait"],
+            "encoder": {k: enc[k] for k in ("SsR", "DynR", "FTL", "FD_0.3", "FD_0.1", "per_leg") if k in enc},
             "adaptor": {k: ada[k] for k in ("SsR", "DynR", "FTL", "FD_0.3", "FD_0.1", "per_leg")},
             "checkpoint": f"{checkpoints}/{r['checkpoint']}",
         })
@@ -48,12 +53,14 @@ def _rates(d: dict) -> str:
 
 def markdown(rows: list[dict]) -> str:
     head = ("| run | iterations | feet in use (E_theta / E_phi) | duty FR / FL / RR / RL (E_phi) | "
-            "SsR / DynR / FTL, E_theta [%] | SsR / DynR / FTL, E_phi [%] | FTL by leg, E_phi [%] | FD 0.3 / 0.1, E_phi [m] |")
+            "SsR / DynR / FTL, E_theta [%] | SsR / DynR / FTL, E_phi [%] | FTL by leg, E_phi [%] | "
+            "FD 0.3 / 0.1, E_phi [m] |")
     lines = [head, "|" + "---|" * 8]
     for r in rows:
         ga, a = r["gait_adaptor"], r["adaptor"]
+        feet_encoder = (r["gait_encoder"] or {}).get("feet_in_use", "-")
         lines.append(
-            f"| {r['run']} | {r['iterations']} | {r['gait_encoder']['feet_in_use']} / {ga['feet_in_use']} | "
+            f"| {r['run']} | {r['iterations']} | {feet_encoder} / {ga['feet_in_use']} | "
             + " / ".join(f"{ga['duty'][leg]:.2f}" for leg in LEGS) + f" | {_rates(r['encoder'])} | {_rates(a)} | "
             + " / ".join(f"{a['per_leg']['FTL'][leg]:.0f}" for leg in LEGS)
             + f" | {a['FD_0.3']:.2f} / {a['FD_0.1']:.2f} |")
@@ -73,13 +80,15 @@ def markdown(rows: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> list[dict]:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--screen", required=True)
-    p.add_argument("--encoder", required=True)
+    p.add_argument("--encoder", default=None, help="ftnet.eval --latent encoder's JSON (default: the adaptor "
+                                                    "JSON's --with_encoder rows)")
     p.add_argument("--adaptor", required=True)
     p.add_argument("--checkpoints", default="docs/results/screen", help="where the runs' checkpoints are committed")
     p.add_argument("--json", default=None)
     a = p.parse_args(argv)
     load = lambda f: json.loads(Path(f).read_text())  # noqa: E731
-    screen, enc, ada = load(a.screen), load(a.encoder), load(a.adaptor)
+    screen, ada = load(a.screen), load(a.adaptor)
+    enc = load(a.encoder) if a.encoder else None
     rows = run_rows(screen, enc, ada, a.checkpoints)
     print(markdown(rows))
     if a.json:

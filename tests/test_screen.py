@@ -68,3 +68,22 @@ def test_table_joins_training_and_evaluation():
     assert rows[0]["env_steps"] == 500 * 24 * 4096 and rows[1]["checkpoint"] == "docs/results/screen/share5_s2/model_499.pt"
     md = table.markdown(rows)
     assert "| share5 | 2 | 4, 4 | 95 / 100 / 94 | 95 / 100 / 94 | 100, 50 |" in md
+
+
+def test_table_reads_encoder_rates_from_a_with_encoder_evaluation():
+    """One evaluation with --with_encoder: E_theta's rates from each variant's ``encoder`` (SsR 100 -> the row's
+    E_theta column), its gait unknown ('-')."""
+    from conftest import load_script
+
+    table = load_script("screen_table")
+    legs = ("FR", "FL", "RR", "RL")
+    per = {k: dict.fromkeys(legs, 100.0) for k in ("SsR", "DynR", "FTL")}
+    ada = {"SsR": 90.0, "DynR": 80.0, "FTL": 70.0, "FD_0.3": 0.2, "FD_0.1": 0.3, "per_leg": per,
+           "gait": {"feet_in_use": 4, "duty": dict.fromkeys(legs, 0.5)},
+           "encoder": {"SsR": 100.0, "DynR": 100.0, "FTL": 100.0, "per_leg": per}}
+    screen = {"num_envs": 4096, "runs": [
+        {"row": "none", "seed": 1, "task": "go1_ft_paper", "reward_weights_set": {}, "last_iteration": 499,
+         "checkpoint": "none_s1/model_499.pt", "final_20_iterations": {}}]}
+    rows = table.run_rows(screen, None, {"variants": {"none_s1": ada}}, "docs/results/screen")
+    assert rows[0]["encoder"] == {"SsR": 100.0, "DynR": 100.0, "FTL": 100.0, "per_leg": per}
+    assert "| none_s1 | 500 | - / 4 | 0.50 / 0.50 / 0.50 / 0.50 | 100 / 100 / 100 | 90 / 80 / 70 |" in table.markdown(rows)
