@@ -60,3 +60,17 @@ def test_cli_trials(exported, tmp_path):
     _, d = exported
     out = main(["--export", str(d), "--trials", "1", "--json", str(tmp_path / "s.json")])
     assert 0.0 <= out["SsR"] <= 100.0 and 0.0 <= out["FTL"] <= 100.0 and out["trials"] == 1
+    assert out["terrain"] == "flat"  # ftnet.eval's ground by default, so that the rates compare
+
+
+def test_ground_is_the_evaluations_unless_asked(exported):
+    """go1_ft trains on undulating ground (+-5 cm): --terrain task gives that heightfield, the default a plane."""
+    from ftnet.registry import load_task
+
+    _, d = exported
+    out = main(["--export", str(d), "--terrain", "task", "--seconds", "0.1"])
+    assert out["terrain"] == "undulating" and out["task"] == "go1_ft"
+    flat = Sim2Sim(d, dataclasses.replace(load_task("go1_ft"), env=dataclasses.replace(
+        load_task("go1_ft").env, terrain=dataclasses.replace(load_task("go1_ft").env.terrain, kind="flat"))))
+    assert flat.model.nhfield == 0 and Sim2Sim(d, load_task("go1_ft")).model.nhfield == 1
+    assert mujoco.mjtGeom.mjGEOM_PLANE in flat.model.geom_type

@@ -1,9 +1,10 @@
 """Sim-to-sim: an exported FT-Net policy (adaptor.pt + actor.pt) driven in MuJoCo's C engine on the CPU.
 
     python -m ftnet.sim2sim --export DIR [--task go1_ft] [--cmd 0.35,0,0] [--fault FR_calf=0.0@5] [--seconds 20]
-                            [--adaptor_every 2] [--trials 16] [--json out.json]
+                            [--adaptor_every 2] [--trials 64] [--terrain flat|task|KIND] [--json out.json]
 
-The same scene (``robots/go1/go1.xml`` plus the task's ground) is stepped with ``mujoco.mj_step`` at dt = 0.005,
+The same scene (``robots/go1/go1.xml`` plus a ground: flat by default, as ``python -m ftnet.eval``'s protocols,
+so that the rates compare; ``--terrain task`` for the task's own training ground) is stepped with ``mujoco.mj_step`` at dt = 0.005,
 the policy at 50 Hz (4 physics steps per action), observations built by the env's own definition of o_t
 (:func:`ftnet.observations.compose_policy_obs`) from MuJoCo's state and touch sensors. The adaptor can run at a
 lower rate than the policy (``--adaptor_every k``: e_phi refreshed every k policy steps), as in the paper's
@@ -16,6 +17,7 @@ constraint C (Eq. 9) by the joint range, as in training. With ``--trials`` it re
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -145,9 +147,15 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--seconds", type=float, default=20.0)
     p.add_argument("--adaptor_every", type=int, default=1, help="refresh e_phi every k policy steps")
     p.add_argument("--trials", type=int, default=0, help="SsR and FTL over this many trials each (0: one run)")
+    p.add_argument("--terrain", default="flat", choices=("flat", "task", "undulating", "slope", "cobble", "steps"),
+                   help="the ground: flat (default, as ftnet.eval's protocols), task (the task's training ground), "
+                        "or a kind of ftnet.terrain (undulating, slope, cobble, steps)")
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
     task = cli.resolve_task(args.task)
+    if args.terrain != "task":
+        task = dataclasses.replace(task, env=dataclasses.replace(
+            task.env, terrain=dataclasses.replace(task.env.terrain, kind=args.terrain)))
     try:
         cmd = tuple(float(v) for v in args.cmd.split(","))
         assert len(cmd) == 3
@@ -161,7 +169,8 @@ def main(argv: list[str] | None = None) -> dict:
         cli.fail(f"{args.export} has no adaptor.pt / actor.pt: write them with play.py --export DIR")
     torch.set_num_threads(1)
     runner = Sim2Sim(args.export, task, args.adaptor_every)
-    out: dict = {"task": task.name, "export": str(args.export), "adaptor_every": args.adaptor_every}
+    out: dict = {"task": task.name, "export": str(args.export), "adaptor_every": args.adaptor_every,
+                 "terrain": task.env.terrain.kind}
     if args.trials > 0:
         cfg = EvalCfg()
         ssr, walk = [], []
