@@ -60,6 +60,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--adaptor_iterations", type=int, default=None, metavar="N",
                    help="FT-Net tasks: iterations of the adaptor phase after PPO (default: the task's "
                         "AdaptorCfg.after_iterations; 0: none)")
+    p.add_argument("--adaptor_loss", choices=("latent", "action"), default=None,
+                   help="what E_phi's regression matches: latent (Eq. 10, the default) or action (pi's mean action "
+                        "with each latent; AdaptorCfg.loss)")
     p.add_argument("--adaptor_fault", action="append", default=[], metavar="FIELD=VALUE",
                    help="FT-Net tasks: the adaptor phase's fault distribution, the task's FaultCfg with FIELD set "
                         "(repeatable), e.g. --adaptor_fault p_s=0.8 (AdaptorCfg.faults)")
@@ -164,6 +167,11 @@ def main(argv: list[str] | None = None) -> Path:
         train_cfg = dataclasses.replace(train_cfg, adaptor=dataclasses.replace(
             train_cfg.adaptor, faults=cli.field_overrides(train_cfg.adaptor.faults or env_cfg.faults,
                                                           args.adaptor_fault, "--adaptor_fault")))
+    if args.adaptor_loss is not None:
+        if train_cfg.adaptor is None:
+            cli.fail(f"--adaptor_loss: task {task.name} has no adaptor (not an FT-Net policy)")
+        train_cfg = dataclasses.replace(train_cfg, adaptor=dataclasses.replace(train_cfg.adaptor,
+                                                                               loss=args.adaptor_loss))
     if args.adaptor_iterations is not None and train_cfg.adaptor is not None:
         train_cfg = dataclasses.replace(train_cfg, adaptor=dataclasses.replace(
             train_cfg.adaptor, after_iterations=args.adaptor_iterations))

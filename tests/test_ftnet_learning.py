@@ -75,6 +75,42 @@ def test_adaptor_loss_falls_on_a_fixed_rollout(ft_runner):
     assert all(torch.equal(a, b) for a, b in zip(enc_before, alg._raw_actor.encoder.parameters()))
 
 
+def test_action_loss_matches_the_policys_actions_and_trains_e_phi_alone(ft_runner):
+    """AdaptorCfg.loss "action": pi's mean action with E_theta's latent is the policy's own deterministic action;
+    regressing E_phi on ||pi(o, e_phi) - pi(o, e_theta)||^2 brings the two actions together (the MSE over the
+    rollout falls by more than half in 30 updates) and leaves pi and E_theta as they were, without gradients."""
+    alg = ft_runner.alg
+    actor = alg._raw_actor
+    obs = alg.storage.observations.flatten(0, 1)
+    saved = {k: v.clone() for k, v in actor.adaptor.state_dict().items()}
+    source = actor.latent_source
+    try:
+        actor.latent_source = "encoder"
+        with torch.no_grad():
+            assert torch.allclose(actor.action_mean(obs, actor.encoder_latent(obs)), actor(obs), atol=1e-6)
+
+        def action_gap():
+            with torch.no_grad():
+                a_phi = actor.action_mean(obs, actor.adaptor_latent(obs))
+                return (a_phi - actor.action_mean(obs, actor.encoder_latent(obs))).pow(2).mean().item()
+
+        torch.manual_seed(1)
+        with torch.no_grad():  # an E_phi far from E_theta, whatever the tests before did to it
+            for p in actor.adaptor.parameters():
+                p.add_(0.5 * torch.randn_like(p))
+        frozen = {n: p.clone() for n, p in actor.named_parameters() if not n.startswith("adaptor.")}
+        alg.adaptor_loss, alg.adaptor_epochs = "action", 1
+        before = action_gap()
+        for _ in range(30):
+            alg.update_adaptor()
+        assert action_gap() < 0.5 * before
+        assert all(torch.equal(frozen[n], p) for n, p in actor.named_parameters() if n in frozen)
+        assert all(p.grad is None for n, p in actor.named_parameters() if n in frozen)
+    finally:
+        alg.adaptor_loss, actor.latent_source = "latent", source
+        actor.adaptor.load_state_dict(saved)
+
+
 def test_latent_sources(ft_runner):
     actor: FTNetActor = ft_runner.alg._raw_actor
     obs = ft_runner.env.get_observations()

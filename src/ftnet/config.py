@@ -253,6 +253,10 @@ class AdaptorCfg:
     epochs: int = 1
     """Passes of the adaptor regression over each rollout."""
     mini_batches: int = 4
+    loss: str = "latent"
+    """What E_phi's regression matches: "latent", Eq. 10's ||E_phi(h) - sg(E_theta(mu))||^2; or "action" (not in
+    FT-Net), ||pi(o, E_phi(h)) - sg(pi(o, E_theta(mu)))||^2, the policy's mean action with each latent, so that
+    E_phi's errors are weighed by what they do to the action (``train.py --adaptor_loss action``)."""
     schedule: str = "concurrent"
     """"concurrent": E_phi regresses e_theta in every PPO iteration (FT-Net); "after": only in the adaptor phase
     after PPO (the two-phase RMA pipeline, EncNetParam)."""
@@ -334,7 +338,7 @@ class TrainCfg:
                          encoder_hidden_dims=list(a.encoder_hidden_dims))
             algorithm.update(class_name="ftnet.runner:FTNetPPO", adaptor_lr=a.learning_rate,
                              adaptor_epochs=a.epochs, adaptor_mini_batches=a.mini_batches,
-                             adaptor_schedule=a.schedule, rollout_latent=a.rollout_latent,
+                             adaptor_loss=a.loss, adaptor_schedule=a.schedule, rollout_latent=a.rollout_latent,
                              schedule_iterations=list(a.schedule_iterations))
             if a.roa_lambda > 0:
                 algorithm.update(roa_lambda=a.roa_lambda, roa_ramp=list(a.roa_ramp))

@@ -146,6 +146,11 @@ class FTNetActor(MLPModel):
         o = super().get_latent(obs, masks, hidden_state)
         return torch.cat([o, self.latent(obs)], dim=-1)
 
+    def action_mean(self, obs: TensorDict, e: torch.Tensor) -> torch.Tensor:
+        """pi's deterministic action for o_t and a given latent ``e`` (B, latent_dim)."""
+        out = self.mlp(torch.cat([super().get_latent(obs), e], dim=-1))
+        return self.distribution.deterministic_output(out) if self.distribution is not None else out
+
 
 class ActorHead(nn.Module):
     """pi alone, deterministic: (o_t (B, 49), e (B, 8)) -> actions (B, 12)."""

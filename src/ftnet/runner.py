@@ -50,6 +50,7 @@ class FTNetPPO(GraphPPO):
         adaptor_lr: float = 1e-3,
         adaptor_epochs: int = 1,
         adaptor_mini_batches: int = 4,
+        adaptor_loss: str = "latent",
         adaptor_schedule: str = "concurrent",
         rollout_latent: str = "encoder",
         schedule_iterations: tuple[int, int] = (0, 1000),
@@ -68,6 +69,9 @@ class FTNetPPO(GraphPPO):
         self._roa_weight = torch.zeros((), device=self.device)  # read by the recorded step: filled in place
         if not isinstance(self._raw_actor, FTNetActor):
             raise TypeError("FTNetPPO needs an FTNetActor")
+        if adaptor_loss not in ("latent", "action"):
+            raise ValueError(f"adaptor_loss must be 'latent' or 'action', got {adaptor_loss!r}")
+        self.adaptor_loss = adaptor_loss
         if adaptor_schedule not in ("concurrent", "after"):
             raise ValueError(f"adaptor_schedule must be 'concurrent' or 'after', got {adaptor_schedule!r}")
         if rollout_latent not in ("encoder", "adaptor", "schedule"):
@@ -127,8 +131,9 @@ class FTNetPPO(GraphPPO):
         return losses
 
     def update_adaptor(self) -> dict[str, float]:
-        """MSE(E_phi(history), E_theta(mu).detach()) over the stored rollout; returns the mean loss and the mean
-        distance ||e_phi - e_theta|| (the encoder-adaptor latent gap)."""
+        """MSE(E_phi(history), E_theta(mu).detach()) over the stored rollout (``adaptor_loss`` "action": the MSE
+        between pi's mean actions with the two latents, the target detached, the gradient to E_phi alone); returns
+        the mean loss and the mean distance ||e_phi - e_theta|| (the encoder-adaptor latent gap)."""
         actor = self._raw_actor
         obs = self.storage.observations.flatten(0, 1)
         n = obs.batch_size[0]
@@ -144,9 +149,14 @@ class FTNetPPO(GraphPPO):
                 with torch.no_grad():
                     target = actor.encoder_latent(batch)
                 pred = actor.adaptor_latent(batch)
-                loss = F.mse_loss(pred, target)
+                if self.adaptor_loss == "action":
+                    with torch.no_grad():
+                        target_action = actor.action_mean(batch, target)
+                    loss = F.mse_loss(actor.action_mean(batch, pred), target_action)
+                else:
+                    loss = F.mse_loss(pred, target)
                 self.adaptor_optimizer.zero_grad()
-                loss.backward()
+                loss.backward(inputs=list(actor.adaptor.parameters()))  # pi and E_theta keep no gradient of it
                 self.adaptor_optimizer.step()
                 total_loss += loss.detach()
                 total_gap += torch.linalg.norm(pred.detach() - target, dim=-1).mean()
