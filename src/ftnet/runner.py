@@ -264,7 +264,8 @@ class FTNetRunner(OnPolicyRunner):
         saved["iter"] = self.current_learning_iteration
         saved["infos"] = infos
         saved["task"] = self.task_name
-        saved["seed"] = self.env.cfg.seed  # the training's seed (rank 0's under torchrun), for result tables
+        saved["seed"] = self.env.cfg.seed  # the seed of the run that wrote it (rank 0's under torchrun; a resumed
+        # or fine-tuning run's own --seed), for result tables
         saved["rng"] = {"torch": torch.get_rng_state(), "env": self.env.generator.get_state()}
         if torch.cuda.is_available():
             saved["rng"]["cuda"] = torch.cuda.get_rng_state_all()
