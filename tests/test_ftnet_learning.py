@@ -327,6 +327,16 @@ def test_reward_rates_agree_with_the_env_episode_sums(ft_run):
     got = torch.tensor([out["reward_per_s"]["all"][n] for n in env.reward_manager.names])
     torch.testing.assert_close(got, expected, rtol=1e-5, atol=1e-6)
     assert out["objective_per_s"]["all"] >= out["reward_per_s"]["all"]["total"] - 1e-6
+    # penalties alone (the positive terms at 0) sum below zero at every step: all clipped, PPO gets 0; the tracking
+    # terms alone (exp(-error / sigma) > 0) never are
+    positive = ("tracking_lin_vel", "tracking_ang_vel", "feet_air_time")
+    names = env.reward_manager.names
+    out, _ = mod.rollout("go1_ft", str(ft_run / "model_1.pt"), worlds=4, steps=12, warmup=0,
+                         rewards=dict.fromkeys(positive, 0.0))
+    assert out["clipped_share"]["all"] == 1.0 and out["objective_per_s"]["all"] == 0.0
+    out, _ = mod.rollout("go1_ft", str(ft_run / "model_1.pt"), worlds=4, steps=12, warmup=0,
+                         rewards={n: 0.0 for n in names if not n.startswith("tracking_")})
+    assert out["clipped_share"]["all"] == 0.0 and out["objective_per_s"]["all"] > 0.0
 
 
 def test_adaptor_phase_draws_faults_from_its_own_distribution(tmp_path, monkeypatch):
