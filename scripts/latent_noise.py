@@ -126,15 +126,16 @@ def main(argv: list[str] | None = None) -> dict:
     device = cli.resolve_device(args.device)
     rows = []
     if args.delays is not None:
-        runs = [("d", x, lambda x: latent_delay(task, ckpt, x, args.trials, device)) for x in args.delays]
+        symbol, values = "d", args.delays
+        measure = lambda x: latent_delay(task, ckpt, x, args.trials, device)  # noqa: E731
     elif args.shrinks is not None:
-        latent = "adaptor" if args.adaptor else "encoder"
-        runs = [("beta", x, lambda x: latent_shrink(task, ckpt, x, args.trials, device, latent=latent))
-                for x in args.shrinks]
+        symbol, values, latent = "beta", args.shrinks, "adaptor" if args.adaptor else "encoder"
+        measure = lambda x: latent_shrink(task, ckpt, x, args.trials, device, latent=latent)  # noqa: E731
     else:
-        runs = [("r", x, lambda x: latent_noise(task, ckpt, x, args.trials, device, args.seed)) for x in args.radii]
-    for symbol, x, run in runs:
-        rows.append(run(x))
+        symbol, values = "r", args.radii
+        measure = lambda x: latent_noise(task, ckpt, x, args.trials, device, args.seed)  # noqa: E731
+    for x in values:
+        rows.append(measure(x))
         d, f = rows[-1]["DynR_per_leg"], rows[-1]["FTL_per_leg"]
         print(f"{symbol} = {x:.2f}: DynR {rows[-1]['DynR']:.1f} % (FR / FL / RR / RL {d['FR']:.0f} / {d['FL']:.0f} / "
               f"{d['RR']:.0f} / {d['RL']:.0f}), FTL {rows[-1]['FTL']:.1f} % ({f['FR']:.0f} / {f['FL']:.0f} / "

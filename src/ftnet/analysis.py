@@ -84,6 +84,12 @@ IDENT_BINS_S = (0.0, 0.25, 0.5, 1.0)
 the recovery window."""
 
 
+def _bins(bins_s) -> list[tuple[str, float, float]]:
+    """(name, lo, hi) of each bin of time since the onset: "0.0-0.25", ..., the last "1.0-end"."""
+    edges = [*bins_s, float("inf")]
+    return [(f"{lo}-{'end' if hi == float('inf') else hi}", lo, hi) for lo, hi in zip(edges[:-1], edges[1:])]
+
+
 def identification_accuracy(latents: torch.Tensor, labels: torch.Tensor, since_onset_s: torch.Tensor,
                             valid: torch.Tensor, test_trials: torch.Tensor, bins_s=IDENT_BINS_S) -> dict:
     """Held-out accuracy of a linear probe (logistic regression) naming the failed leg from a latent.
@@ -98,9 +104,8 @@ def identification_accuracy(latents: torch.Tensor, labels: torch.Tensor, since_o
     d = latents.shape[-1]
     train = valid & ~test_trials.view(1, -1)
     if labels[train].unique().numel() < 2:  # e.g. every training trial fell before its onset: nothing to learn
-        return {"before": None, **{f"{lo}-{'end' if hi == float('inf') else hi}": None
-                                   for lo, hi in zip(bins_s, [*bins_s[1:], float("inf")])},
-                "per_leg": dict.fromkeys(go1.LEGS), "named_as": {}}
+        return {"before": None, **{name: None for name, _, _ in _bins(bins_s)}, "per_leg": dict.fromkeys(go1.LEGS),
+                "named_as": {}}
     clf = LogisticRegression(max_iter=2000).fit(latents[train].reshape(-1, d).cpu().numpy(),
                                                 labels[train].cpu().numpy())
     test = valid & test_trials.view(1, -1)
@@ -114,9 +119,8 @@ def identification_accuracy(latents: torch.Tensor, labels: torch.Tensor, since_o
         return float(correct[m].float().mean()) if m.any() else None
 
     out = {"before": acc(since_onset_s < 0)}
-    edges = list(bins_s) + [float("inf")]
-    for lo, hi in zip(edges[:-1], edges[1:]):
-        out[f"{lo}-{'end' if hi == float('inf') else hi}"] = acc((since_onset_s >= lo) & (since_onset_s < hi))
+    for name, lo, hi in _bins(bins_s):
+        out[name] = acc((since_onset_s >= lo) & (since_onset_s < hi))
     last = since_onset_s >= bins_s[-1]
     out["per_leg"] = {leg: acc(last & (labels == i + 1)) for i, leg in enumerate(go1.LEGS)}
     out["named_as"] = {}  # in the last bin: for each failed leg, the share of its steps given each name
