@@ -419,3 +419,26 @@ def test_roa_pulls_e_theta_towards_a_frozen_e_phi(ft_flat_train_env, ft_task):
     with pytest.raises(ValueError, match="GraphPPO"):  # rsl-rl's own update has no place for the term
         FTNetRunner(ft_flat_train_env, dataclasses.replace(train, cuda_graph_ppo=False).to_rsl_rl(),
                     log_dir=None, device="cpu", task_name="go1_ft")
+
+
+def test_the_runner_ramps_the_heuristic_terms_in_by_iteration(ft_task):
+    """RewardsCfg.heuristic_ramp (0, 4): the first rollout at iteration 0 (factor 0), then after each PPO update the
+    next iteration's factor: 0.25 after one, 0.5 after two; the update is rsl-rl's own again afterwards."""
+    from ftnet.env import Go1Env
+    from ftnet.runner import FTNetRunner
+
+    rewards = dataclasses.replace(ft_task.env.rewards, heuristic_ramp=(0, 4))
+    env = Go1Env(dataclasses.replace(ft_task.env, num_envs=4, rewards=rewards,
+                                     terrain=dataclasses.replace(ft_task.env.terrain, kind="flat")), "cpu")
+    runner = FTNetRunner(env, ft_task.train.to_rsl_rl(), log_dir=None, device="cpu", task_name="go1_ft")
+    seen = []
+    update = runner.alg.update
+
+    def watched():
+        seen.append(float(env.reward_manager.ramp))  # the factor the rollout just collected used
+        return update()
+
+    runner.alg.update = watched
+    runner.learn(2)
+    assert seen == [0.0, 0.25] and float(env.reward_manager.ramp) == 0.5
+    assert "update" not in runner.alg.__dict__

@@ -156,3 +156,46 @@ def test_set_weights_override_the_heuristic_variant():
     assert w["vhip_acceleration"] == 0.0 and w["vhip_angle"] == -0.4 and w["support_polygon_distance"] == -0.01
     m = rewards.RewardManager(cfg, 0.02, 1, torch.device("cpu"))
     assert "vhip_acceleration" not in m.names and "vhip_angle" in m.names
+
+
+def test_heuristic_ramp_scales_only_the_heuristic_terms():
+    """heuristic_ramp (10, 20): tracking (exp(0) = 1, weight 1) gives 0.02 per step whatever the iteration; ACDR's
+    fault penalty (1 under a fault, weight -0.1, x dt 0.02 = -0.002) enters at factor 0 until iteration 10, 0.5 at
+    iteration 15 (-0.001) and full from 20 on. Without a ramp the factor stays 1."""
+    cfg = RewardsCfg(weights={"tracking_lin_vel": 1.0, "fault_active": -0.1}, only_positive_rewards=False,
+                     monitor=(), heuristic_ramp=(10, 20))
+    m = rewards.RewardManager(cfg, dt=0.02, num_envs=1, device=torch.device("cpu"))
+    s = state(fault_active=torch.tensor([True]))
+    assert m.compute(s).item() == pytest.approx(0.02)  # a new manager starts at iteration 0
+    assert m.set_iteration(15) == 0.5 and m.compute(s).item() == pytest.approx(0.019)
+    assert m.set_iteration(25) == 1.0 and m.compute(s).item() == pytest.approx(0.018)
+    plain = rewards.RewardManager(RewardsCfg(weights=cfg.weights, only_positive_rewards=False, monitor=()), 0.02, 1,
+                                  torch.device("cpu"))
+    assert plain.set_iteration(0) == 1.0 and plain.compute(s).item() == pytest.approx(0.018)
+    with pytest.raises(ValueError, match="heuristic_ramp"):
+        RewardsCfg(heuristic_ramp=(20, 20))
+
+
+def test_a_recorded_step_reads_the_ramp_set_between_steps():
+    """go1_ft_paper_ramp with the env step recorded (the CPU stand-in of the CUDA graph): at iteration 0 its three
+    heuristic terms add nothing to the episode sums; set to iteration 300 between replays, they do, as the eager
+    env's do."""
+    import dataclasses
+
+    from ftnet.config import RAMPED_TERMS
+    from ftnet.registry import load_task
+
+    task = load_task("go1_ft_paper_ramp")
+    cfg = dataclasses.replace(task.env, num_envs=2, sim=dataclasses.replace(task.env.sim, capture_env_step=True))
+    env = Go1Env(cfg, "cpu")
+    rm = env.reward_manager
+    cols = [i for i, n in enumerate(rm.names) if n in RAMPED_TERMS]
+    assert sorted(rm.names[i] for i in cols) == ["support_polygon_distance", "vhip_acceleration", "vhip_angle"]
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(5):
+        env.step(0.5 * torch.randn(2, 12, generator=gen))
+    assert env._step_graph.recorded and float(rm.episode_sums[:, cols].abs().sum()) == 0.0
+    rm.set_iteration(300)
+    for _ in range(5):
+        env.step(0.5 * torch.randn(2, 12, generator=gen))
+    assert float(rm.episode_sums[:, cols].abs().sum()) > 0.0

@@ -143,6 +143,11 @@ HEURISTIC_WEIGHTS = MappingProxyType(
 """Reward terms (and weights) added by each heuristic variant of Sec. IV-E."""
 
 
+RAMPED_TERMS = frozenset({n for w in HEURISTIC_WEIGHTS.values() for n in w} | {
+    "vhip_angle_deadzone", "vhip_acceleration_abs", "support_polygon_distance_fault", "feet_air_time_variance"})
+"""The terms ``RewardsCfg.heuristic_ramp`` scales: every heuristic variant's, and the other forms of Eqs. 3-6."""
+
+
 @dataclass(frozen=True, kw_only=True)
 class RewardsCfg:
     """Reward R_t = sum_i w_i r_i (paper Table I); each r_i is a function of that name in :mod:`ftnet.rewards`."""
@@ -165,6 +170,10 @@ class RewardsCfg:
     Table I's weights), "ftnet_paper" (Table I exactly as printed, go1_ft_paper), "none" (the baseline), "gcpo"
     (||ZMP - COM||) or "acdr" (constant penalty under a fault); Sec. IV-E."""
 
+    heuristic_ramp: tuple[int, int] | None = None
+    """Not in the paper: the heuristic terms (:data:`RAMPED_TERMS`) scaled by a factor that rises linearly from 0
+    at PPO iteration ``heuristic_ramp[0]`` to 1 at ``heuristic_ramp[1]``, so that a gait forms before they act
+    (a reward curriculum; set per iteration by the runner). None: full weight from the start (the paper)."""
     monitor: tuple[str, ...] = ("vhip_angle", "vhip_acceleration", "support_polygon_distance")
     """Terms computed and logged unweighted (``Episode_Monitor/<term>``, the per-step mean over each episode)
     whatever their weight, so variants with and without the heuristics can be compared on the same quantities."""
@@ -173,6 +182,8 @@ class RewardsCfg:
         object.__setattr__(self, "weights", _frozen_map(self.weights))
         if self.heuristics not in HEURISTIC_WEIGHTS:
             raise ValueError(f"heuristics must be one of {sorted(HEURISTIC_WEIGHTS)}, got {self.heuristics!r}")
+        if self.heuristic_ramp is not None and not 0 <= self.heuristic_ramp[0] < self.heuristic_ramp[1]:
+            raise ValueError(f"heuristic_ramp must be (a, b) with 0 <= a < b, got {self.heuristic_ramp}")
 
     def all_weights(self) -> dict[str, float]:
         """The terms of the selected heuristic variant and ``weights``; a term in both takes its weight from

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Callable
 import torch
 
 from ftnet import heuristics
-from ftnet.config import RewardsCfg
+from ftnet.config import RAMPED_TERMS, RewardsCfg
 
 if TYPE_CHECKING:
     from ftnet.env import Go1Env
@@ -190,16 +190,34 @@ class RewardManager:
             raise ValueError(f"unknown monitored terms {unknown}; known: {sorted(TERMS)}")
         self.names = [n for n, w in weights.items() if w != 0.0]
         self.scales = [weights[n] * dt for n in self.names]
+        self.ramp = torch.ones((), device=device)
+        """The heuristic terms' factor under ``RewardsCfg.heuristic_ramp`` (:meth:`set_iteration`), changed in place
+        so that a recorded env step reads the current value."""
+        self._ramped = torch.tensor([n in RAMPED_TERMS for n in self.names], device=device)
+        if cfg.heuristic_ramp is not None:
+            self.set_iteration(0)
         self.episode_sums = torch.zeros(num_envs, len(self.names), device=device)
         """Per-episode sum of each weighted term, columns in the order of ``names``."""
         self.monitor_names = list(cfg.monitor)
         self.monitor_sums = torch.zeros(num_envs, len(self.monitor_names), device=device)
         """Per-episode sum of each monitored term's raw value r_i."""
 
+    def set_iteration(self, iteration: int) -> float:
+        """Set the heuristic terms' factor for PPO iteration ``iteration`` (``RewardsCfg.heuristic_ramp``: 0 until
+        a, rising linearly to 1 at b); returns it. Without a ramp the factor stays 1."""
+        if self.cfg.heuristic_ramp is None:
+            return 1.0
+        a, b = self.cfg.heuristic_ramp
+        factor = min(1.0, max(0.0, (iteration - a) / (b - a)))
+        self.ramp.fill_(factor)
+        return factor
+
     def compute(self, env: Go1Env, valid: torch.Tensor | None = None) -> torch.Tensor:
         """R_t = sum_i w_i dt r_i (num_envs,), clipped at zero if ``only_positive_rewards``; worlds not ``valid``
         (a blown-up physics state) get 0."""
         values = torch.stack([TERMS[n](env) * s for n, s in zip(self.names, self.scales)], dim=1)
+        if self.cfg.heuristic_ramp is not None:
+            values = values * torch.where(self._ramped, self.ramp, 1.0)
         if valid is not None:
             values = torch.where(valid.unsqueeze(1), values, 0.0)
         self.episode_sums += values

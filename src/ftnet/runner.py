@@ -317,12 +317,29 @@ class FTNetRunner(OnPolicyRunner):
         phase where the task has one."""
         if self.critic_warmup > 0:
             self.alg.update = self._critic_only_update(self.alg.update)  # until the warm-up is spent
+        rewards = getattr(self.env, "reward_manager", None)
+        if rewards is not None and rewards.cfg.heuristic_ramp is not None:
+            self.alg.update = self._ramping_update(self.alg.update, rewards)
         try:
             super().learn(num_learning_iterations, init_at_random_ep_len)
         finally:
             self.alg.__dict__.pop("update", None)
         if self.is_ftnet and self.adaptor_iterations > 0:
             self.learn_adaptor(self.adaptor_iterations)
+
+    def _ramping_update(self, update, rewards):
+        """``update`` followed by setting the heuristic terms' factor (``RewardsCfg.heuristic_ramp``) for the next
+        iteration's rollout; the first rollout gets the factor of the iteration learning starts at (resumes too)."""
+        iteration = [self.current_learning_iteration]
+        rewards.set_iteration(iteration[0])
+
+        def ramping() -> dict[str, float]:
+            losses = update()
+            iteration[0] += 1
+            rewards.set_iteration(iteration[0])
+            return losses
+
+        return ramping
 
     def _critic_only_update(self, update):
         """``update`` with the actor (pi, its std and normaliser, E_theta and E_phi) put back as it was after each
