@@ -161,17 +161,18 @@ def main(argv: list[str] | None = None) -> Path:
     if graph_ppo:
         train_cfg = dataclasses.replace(train_cfg, cuda_graph_ppo=True,
                                         cuda_graph_capture_mode=args.cuda_graph_capture_mode)
+    def with_adaptor(cfg, flag: str, fields):
+        """``cfg`` with the AdaptorCfg fields ``fields(adaptor)`` gives, set by ``flag``; a task without an adaptor
+        exits 2 first."""
+        if cfg.adaptor is None:
+            cli.fail(f"{flag}: task {task.name} has no adaptor (not an FT-Net policy)")
+        return dataclasses.replace(cfg, adaptor=dataclasses.replace(cfg.adaptor, **fields(cfg.adaptor)))
+
     if args.adaptor_fault:
-        if train_cfg.adaptor is None:
-            cli.fail(f"--adaptor_fault: task {task.name} has no adaptor (not an FT-Net policy)")
-        train_cfg = dataclasses.replace(train_cfg, adaptor=dataclasses.replace(
-            train_cfg.adaptor, faults=cli.field_overrides(train_cfg.adaptor.faults or env_cfg.faults,
-                                                          args.adaptor_fault, "--adaptor_fault")))
+        train_cfg = with_adaptor(train_cfg, "--adaptor_fault", lambda a: {"faults": cli.field_overrides(
+            a.faults or env_cfg.faults, args.adaptor_fault, "--adaptor_fault")})
     if args.adaptor_loss is not None:
-        if train_cfg.adaptor is None:
-            cli.fail(f"--adaptor_loss: task {task.name} has no adaptor (not an FT-Net policy)")
-        train_cfg = dataclasses.replace(train_cfg, adaptor=dataclasses.replace(train_cfg.adaptor,
-                                                                               loss=args.adaptor_loss))
+        train_cfg = with_adaptor(train_cfg, "--adaptor_loss", lambda a: {"loss": args.adaptor_loss})
     if args.adaptor_iterations is not None and train_cfg.adaptor is not None:
         train_cfg = dataclasses.replace(train_cfg, adaptor=dataclasses.replace(
             train_cfg.adaptor, after_iterations=args.adaptor_iterations))

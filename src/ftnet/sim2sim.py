@@ -4,7 +4,8 @@
                             [--adaptor_every 2] [--trials 64] [--terrain flat|task|KIND] [--json out.json]
 
 The same scene (``robots/go1/go1.xml`` plus a ground: flat by default, as ``python -m ftnet.eval``'s protocols,
-so that the rates compare; ``--terrain task`` for the task's own training ground) is stepped with ``mujoco.mj_step`` at dt = 0.005,
+so that the rates compare; ``--terrain task`` for the task's own training ground) is stepped with
+``mujoco.mj_step`` at dt = 0.005,
 the policy at 50 Hz (4 physics steps per action), observations built by the env's own definition of o_t
 (:func:`ftnet.observations.compose_policy_obs`) from MuJoCo's state and touch sensors. The adaptor can run at a
 lower rate than the policy (``--adaptor_every k``: e_phi refreshed every k policy steps), as in the paper's
@@ -21,6 +22,7 @@ import dataclasses
 import json
 import math
 from pathlib import Path
+from typing import get_args
 
 import mujoco
 import numpy as np
@@ -32,7 +34,7 @@ from ftnet.faults import FaultCfg, FaultSpec, parse_fault_spec
 from ftnet.math import quat_rotate_inverse, quat_yaw
 from ftnet.observations import compose_policy_obs
 from ftnet.scene import build_scene
-from ftnet.terrain import Terrain
+from ftnet.terrain import Terrain, TerrainKind
 
 
 class Sim2Sim:
@@ -147,7 +149,7 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--seconds", type=float, default=20.0)
     p.add_argument("--adaptor_every", type=int, default=1, help="refresh e_phi every k policy steps")
     p.add_argument("--trials", type=int, default=0, help="SsR and FTL over this many trials each (0: one run)")
-    p.add_argument("--terrain", default="flat", choices=("flat", "task", "undulating", "slope", "cobble", "steps"),
+    p.add_argument("--terrain", default="flat", choices=("task", *get_args(TerrainKind)),
                    help="the ground: flat (default, as ftnet.eval's protocols), task (the task's training ground), "
                         "or a kind of ftnet.terrain (undulating, slope, cobble, steps)")
     p.add_argument("--json", default=None)
