@@ -1,7 +1,7 @@
 """Screening runs side by side on one GPU: the rows of a study, each a task plus reward weights, at several seeds,
 trained for the same budget and resumable in chunks.
 
-    python scripts/screen.py --rows paper,none,no_vhip_acc,share5,share5_forms,paper_ramp --seeds 1 2 --num_envs 4096 \\
+    python scripts/screen.py --rows paper,none,no_vhip_acc,share5,share5_forms,paper_ramp,paper_noclip --seeds 1 2 --num_envs 4096 \\
         --iterations 500 --logdir /root/runs --time_limit 270 --out $OUT/screen \\
         --train_args "--adaptor_iterations 0"
 
@@ -66,6 +66,7 @@ ROWS: dict[str, tuple[str, dict[str, float]]] = {
     "share5": ("go1_ft_paper", _share(0.05, HEURISTIC_TERMS)),  # Eqs. 3, 4, 6 as printed, each 5 % of tracking
     "share5_forms": ("go1_ft_paper", {**OFF, **_share(0.05, FORMS)}),  # dead zone, |theta_ddot|, SP under a fault
     "paper_ramp": ("go1_ft_paper_ramp", {}),  # Table I, the terms ramped in over iterations 100-300
+    "paper_noclip": ("go1_ft_paper_noclip", {}),  # Table I, the total reward not clipped at zero
 }
 """Row name -> (task, reward weights set on top of the task's)."""
 

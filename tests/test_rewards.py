@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from types import SimpleNamespace
 
@@ -199,3 +200,25 @@ def test_a_recorded_step_reads_the_ramp_set_between_steps():
     for _ in range(5):
         env.step(0.5 * torch.randn(2, 12, generator=gen))
     assert float(rm.episode_sums[:, cols].abs().sum()) > 0.0
+
+
+def test_paper_noclip_keeps_a_negative_total():
+    """go1_ft_paper_noclip is go1_ft_paper with the clip off and nothing else changed: a step with tracking error
+    1 m/s (exp(-1 / 0.25) = 0.0183, weight 1) and a VHIP angle of 0.3 rad at a 0.3 m pendulum (Table I: -0.015 *
+    0.3) gives 0.02 * (0.0183 - 0.0045) > 0 for those two terms, but with vertical speed 1 m/s (lin_vel_z -2) the
+    total is 0.02 * (0.0183 - 0.0045 - 2) < 0: clipped to 0 by go1_ft_paper, kept by go1_ft_paper_noclip."""
+    from ftnet.registry import load_task
+
+    paper, noclip = load_task("go1_ft_paper").env.rewards, load_task("go1_ft_paper_noclip").env.rewards
+    assert paper.only_positive_rewards and not noclip.only_positive_rewards
+    assert noclip.all_weights() == paper.all_weights()
+    assert noclip.heuristic_ramp is None and noclip.heuristics == paper.heuristics
+    weights = {"tracking_lin_vel": 1.0, "lin_vel_z": -2.0, "vhip_angle": -0.015}
+    com = torch.tensor([[0.3 * math.sin(0.3), 0.0, 0.3 * math.cos(0.3)]])
+    s = state(base_lin_vel=torch.tensor([[1.0, 0.0, 1.0]]), commands=torch.tensor([[0.0, 0.0, 0.0]]), com=com,
+              cop=torch.zeros(1, 3))
+    expect = 0.02 * (math.exp(-1.0 / 0.25) - 0.015 * 0.3 - 2.0)
+    for cfg, total in ((noclip, expect), (paper, 0.0)):
+        m = rewards.RewardManager(dataclasses.replace(cfg, weights=weights, heuristics="none", monitor=()), 0.02, 1,
+                                  torch.device("cpu"))
+        assert m.compute(s).item() == pytest.approx(total, abs=1e-6)
