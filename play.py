@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent / "src"))
 
 from ftnet import cli  # noqa: E402
 from ftnet import go1  # noqa: E402
-from ftnet.faults import parse_fault_spec  # noqa: E402
+from ftnet.faults import FAULT_SYNTAX, parse_faults  # noqa: E402
 from ftnet.math import quat_yaw  # noqa: E402
 
 
@@ -56,9 +56,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--plot", default=None, metavar="DIR",
                    help="write DIR/velocity.png (Fig. 6 style) and DIR/gait.png (Fig. 7 style) for world 0")
     p.add_argument("--verbose", action="store_true", help="print rsl-rl's model summary")
-    p.add_argument("--fault", action="append", default=[], metavar="JOINT=ALPHA[@SECONDS]",
-                   help="motor fault, e.g. FR_calf=0.0@2.5 (alpha 0 from t = 2.5 s); repeatable; "
-                        "FR_calf=0.2 acts from t = 0")
+    p.add_argument("--fault", action="append", default=[], metavar="TARGET[:enc]=VALUE[@SECONDS]",
+                   help=f"a fault, repeatable (without @SECONDS from t = 0): {FAULT_SYNTAX}")
     return p.parse_args(argv)
 
 
@@ -110,12 +109,10 @@ def main(argv: list[str] | None = None) -> dict:
     if args.steps < 1:
         cli.fail(f"--steps must be at least 1, got {args.steps}")
     cmd = parse_cmd(args.cmd) if args.cmd else None
-    faults = []
-    for text in args.fault:
-        try:
-            faults.append(parse_fault_spec(text))
-        except ValueError as e:
-            cli.fail(f"--fault: {e}")
+    try:
+        faults = parse_faults(args.fault)
+    except ValueError as e:
+        cli.fail(f"--fault: {e}")
     task, ckpt = cli.task_and_checkpoint(args.task, args.load_run, args.logdir, args.checkpoint)
 
     import torch
@@ -184,7 +181,7 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"[ftnet] video written to {args.video}")
 
     summary = {"checkpoint": str(ckpt), "steps": args.steps, "cmd": list(cmd) if cmd else None,
-               "faults": [f"{go1.JOINT_NAMES[f.joint]}={f.alpha}@{f.onset_s}" for f in faults],
+               "faults": list(args.fault),
                **summarize(records, args.settle_s, min((f.onset_s for f in faults), default=None))}
     print(f"[ftnet] play summary: {json.dumps(summary)}")
     if args.plot:

@@ -18,13 +18,13 @@ from pathlib import Path
 
 from ftnet import go1
 from ftnet.cli import write_json
-from ftnet.faults import parse_fault_spec
+from ftnet.faults import parse_fault
 
 
 def contact_shares(play: dict, windows: list[float]) -> dict:
     """Per window [w_i, w_(i+1)) relative to the onset: {leg: share of steps in contact} (None if the episode had
     ended before the window began), and the steps in contact after the onset per leg."""
-    onset = parse_fault_spec(play["summary"]["faults"][0]).onset_s
+    onset = parse_fault(play["summary"]["faults"][0])[0].onset_s
     ended = play["summary"].get("terminated_at_s")
     end = float("inf") if ended is None else float(ended)
     records = [r for r in play["records"] if r["t"] < end]

@@ -18,7 +18,7 @@ import torch
 from ftnet import go1
 from ftnet.cli import write_json
 from ftnet.evaluation import EvalCfg, make_eval_env
-from ftnet.faults import parse_fault_spec
+from ftnet.faults import parse_fault
 from ftnet.registry import load_task
 from ftnet.runner import load_policy
 
@@ -35,7 +35,7 @@ def latent_shifts(task_name: str, checkpoint: str, device: str = "cpu") -> dict:
     z = {}
     with torch.inference_mode():
         for name in ("none", *FAULTS):
-            env.set_faults([] if name == "none" else [parse_fault_spec(name)])
+            env.set_faults([] if name == "none" else list(parse_fault(name)))
             z[name] = actor.encoder_latent(env.get_observations())[0].clone()
     return {"task": task_name, "checkpoint": checkpoint, "latent_norm_healthy": float(z["none"].norm()),
             "shift": {k: float((z[k] - z["none"]).norm()) for k in FAULTS}}

@@ -24,6 +24,19 @@ def load_script(name: str):
     spec.loader.exec_module(mod)
     return mod
 
+
+def torque_at_rest(env, error=0.1):
+    """Actuator forces for a target error at rest, trunk in the air (forward only, no stepping)."""
+    sim = env.sim
+    sim.qpos[:, 0:3] = torch.tensor([0.0, 0.0, 1.0])
+    sim.qpos[:, 3:7] = torch.tensor([1.0, 0.0, 0.0, 0.0])
+    sim.qpos[:, 7:19] = env.default_dof_pos
+    sim.qvel.zero_()
+    sim.ctrl.copy_(env.default_dof_pos + error)
+    sim.forward()
+    return sim.actuator_force.clone()
+
+
 @pytest.fixture(scope="session")
 def flat_task():
     from ftnet.registry import load_task

@@ -8,9 +8,10 @@ from pathlib import Path
 
 import pytest
 import torch
+from conftest import torque_at_rest
 
 from ftnet import go1
-from ftnet.faults import FaultCfg, FaultSpec, parse_fault_spec, sample_faults
+from ftnet.faults import FaultCfg, FaultSpec, parse_fault, sample_faults
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,23 +43,11 @@ def test_eq8_sampling_100k():
     assert others.min() >= 0.9 and others.max() <= 1.1
 
 
-def _torque_at_rest(env, error=0.1):
-    """Actuator forces for a target error at rest, trunk in the air (forward only, no stepping)."""
-    sim = env.sim
-    sim.qpos[:, 0:3] = torch.tensor([0.0, 0.0, 1.0])
-    sim.qpos[:, 3:7] = torch.tensor([1.0, 0.0, 0.0, 0.0])
-    sim.qpos[:, 7:19] = env.default_dof_pos
-    sim.qvel.zero_()
-    sim.ctrl.copy_(env.default_dof_pos + error)
-    sim.forward()
-    return sim.actuator_force.clone()
-
-
 def test_eq7_alpha_scales_the_torque(ft_flat_env):
     env = ft_flat_env
     fr_calf, fl_calf = go1.JOINT_NAMES.index("FR_calf"), go1.JOINT_NAMES.index("FL_calf")
     env.set_faults([FaultSpec(fr_calf, 0.0), FaultSpec(fl_calf, 0.5)])
-    tau = _torque_at_rest(env)
+    tau = torque_at_rest(env)
     nominal = torch.tensor(go1.per_joint(go1.KP)) * 0.1  # Kp * 0.1 rad
     assert torch.all(tau[:, fr_calf] == 0.0)  # exactly zero motor torque
     assert torch.allclose(tau[:, fl_calf], torch.full((2,), 0.5 * nominal[fl_calf].item()), atol=1e-5)
@@ -74,12 +63,12 @@ def test_fault_onset(ft_flat_env):
     env.set_faults([FaultSpec(j, 0.2, onset_s=0.1)])  # 5 policy steps
     env.reset(torch.ones(2, dtype=torch.bool))
     env._apply_faults()
-    assert torch.allclose(_torque_at_rest(env)[:, j], torch.full((2,), 5.0), atol=1e-5)
+    assert torch.allclose(torque_at_rest(env)[:, j], torch.full((2,), 5.0), atol=1e-5)
     for _ in range(5):
         env.step(torch.zeros(2, 12))
     assert torch.all(env.episode_length_buf == 5)
     assert torch.allclose(env.motor_strength[:, j], torch.full((2,), 0.2))
-    assert torch.allclose(_torque_at_rest(env)[:, j], torch.full((2,), 1.0), atol=1e-5)
+    assert torch.allclose(torque_at_rest(env)[:, j], torch.full((2,), 1.0), atol=1e-5)
     # a reset starts a new episode: the scripted fault is healthy again until its onset
     env.reset(torch.ones(2, dtype=torch.bool))
     env._apply_faults()
@@ -114,20 +103,41 @@ def test_constraint_c_holds_a_limp_loaded_calf(ft_flat_env):
 
 @pytest.mark.parametrize(
     "text, problem",
-    [("XX_calf=0.5", "unknown joint"), ("FR_calf=1.5", "alpha must be in"), ("FR_calf=0.5@-1", "negative"),
-     ("FR_calf", "malformed"), ("FR_calf=abc", "malformed")],
+    [("XX_calf=0.5", "unknown joint or leg 'XX_calf'"), ("FR_knee=lock", "unknown joint or leg"),
+     ("XX_leg=0.0", "unknown joint or leg 'XX_leg'"), ("FR_calf=1.5", r"alpha must be in \[0, 1\]"),
+     ("FR_calf=-0.1", "alpha must be in"), ("FR_calf=0.5@-1", "negative"), ("FR_calf=lock@x", "malformed onset"),
+     ("FR_calf", "malformed"), ("FR_calf=abc", "unknown motor fault 'abc'"), ("FR_calf=locked@4", "unknown motor"),
+     ("FR_calf:enc=0.3", "unknown encoder fault"), ("FR_calf:enc=lock", "unknown encoder fault"),
+     ("FR_calf:enc=noise-0.1", "unknown encoder fault"), ("FR_calf=intermittent0@4", "period must be positive"),
+     ("FR_calf=intermittent", "unknown motor fault"), ("FR_calf:sensor=stuck", "malformed")],
 )
 def test_bad_fault_specs(text, problem):
-    with pytest.raises(ValueError, match=problem):
-        parse_fault_spec(text)
+    """Each malformed spec names its problem and lists what is accepted (joints, legs, kinds)."""
+    with pytest.raises(ValueError, match=problem) as e:
+        parse_fault(text)
+    assert "FR_leg" in str(e.value) and "RL_calf" in str(e.value) and "intermittentP" in str(e.value)
 
 
 def test_fault_spec_parsing():
-    assert parse_fault_spec("FR_calf=0.0@2.5") == FaultSpec(2, 0.0, 2.5)
-    assert parse_fault_spec("RL_hip=0.2") == FaultSpec(9, 0.2, 0.0)
+    assert parse_fault("FR_calf=0.0@2.5") == (FaultSpec(2, 0.0, 2.5),)
+    assert parse_fault("RL_hip=0.2") == (FaultSpec(9, 0.2, 0.0),)
+    assert parse_fault("FR_calf=lock@4") == (FaultSpec(2, 0.0, 4.0, "lock"),)
+    assert parse_fault("FL_leg=0.0@4") == tuple(FaultSpec(j, 0.0, 4.0) for j in (3, 4, 5))
+    assert parse_fault("RR_leg=lock") == tuple(FaultSpec(j, 0.0, 0.0, "lock") for j in (6, 7, 8))
+    assert parse_fault("FR_calf:enc=stuck@4") == (FaultSpec(2, 0.0, 4.0, "enc_stuck"),)
+    assert parse_fault("FR_calf:enc=bias0.3@4") == (FaultSpec(2, 0.0, 4.0, "enc_bias", 0.3),)
+    assert parse_fault("FR_calf:enc=bias-0.3") == (FaultSpec(2, 0.0, 0.0, "enc_bias", -0.3),)
+    assert parse_fault("FR_calf:enc=noise0.05@4") == (FaultSpec(2, 0.0, 4.0, "enc_noise", 0.05),)
+    assert parse_fault("FR_calf=intermittent0.5@4") == (FaultSpec(2, 0.0, 4.0, "intermittent", 0.5),)
+    assert parse_fault("FR_calf=intermittent-random0.5") == (FaultSpec(2, 0.0, 0.0, "intermittent_random", 0.5),)
 
 
-def test_play_bad_fault_exits_2():
-    r = subprocess.run([sys.executable, "play.py", "--fault", "FR_knee=0.1", "--device", "cpu"], cwd=ROOT,
-                       capture_output=True, text=True, timeout=120)
-    assert r.returncode == 2 and "unknown joint 'FR_knee'" in r.stderr
+@pytest.mark.parametrize("text", ["XX_calf=0.5", "FR_calf=1.5", "FR_calf=0.5@-1", "FR_leg=lok@4",
+                                  "FR_calf:enc=bias@4", "FR_calf=intermittent0@4"])
+def test_cli_bad_fault_exits_2(text):
+    """play.py, python -m ftnet.eval's fault zoo and ftnet.sim2sim refuse a malformed --fault with exit 2, before
+    loading anything."""
+    for cmd in (["play.py", "--device", "cpu", "--fault"], ["-m", "ftnet.sim2sim", "--export", "nowhere", "--fault"],
+                ["-m", "ftnet.fault_zoo", "--variant", "x=pretrained/go1_ft_acdr", "--out", "nowhere", "--rows"]):
+        r = subprocess.run([sys.executable, *cmd, text], cwd=ROOT, capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2 and "fault" in r.stderr and "FR_leg" in r.stderr, (cmd, r.stderr)

@@ -74,3 +74,29 @@ def test_ground_is_the_evaluations_unless_asked(exported):
         load_task("go1_ft").env, terrain=dataclasses.replace(load_task("go1_ft").env.terrain, kind="flat"))))
     assert flat.model.nhfield == 0 and Sim2Sim(d, load_task("go1_ft")).model.nhfield == 1
     assert mujoco.mjtGeom.mjGEOM_PLANE in flat.model.geom_type
+
+
+def test_fault_kinds_beyond_the_paper_in_c(exported, ft_task):
+    """In MuJoCo C, as in the env: the FR calf locked at 0.1 s (policy step 5) is held within 0.02 rad of its angle
+    then, with range q +- 1 mrad, the stiff limit and no motor torque; a stuck encoder reads its onset angle (o_t's
+    scaled position) and velocity 0 from step 5 on while the joint moves."""
+    from ftnet.faults import parse_fault
+
+    _, d = exported
+    flat = dataclasses.replace(ft_task, env=dataclasses.replace(
+        ft_task.env, terrain=dataclasses.replace(ft_task.env.terrain, kind="flat")))
+    s2s = Sim2Sim(d, flat)
+    rec = s2s.run(0.8, (0.35, 0.0, 0.0), list(parse_fault("FR_calf=lock@0.1")))
+    q_lock = float(s2s.faults.lock_q[0, 2])
+    assert q_lock == pytest.approx(rec[4]["joint_pos"][2], abs=1e-6)  # the angle after step 4, read at step 5
+    assert max(abs(r["joint_pos"][2] - q_lock) for r in rec[5:]) < 0.02
+    jnt = s2s._calf_jnt[0]
+    assert s2s.model.jnt_range[jnt].tolist() == pytest.approx([q_lock - 0.001, q_lock + 0.001], abs=1e-6)
+    assert s2s.model.jnt_solref[jnt].tolist() == pytest.approx([0.01, 1.0])
+    assert s2s.model.actuator_gainprm[2, 0] == 0.0 and rec[-1]["alpha"][2] == 0.0
+    rec = s2s.run(0.8, (0.35, 0.0, 0.0), list(parse_fault("FR_calf:enc=stuck@0.1")))
+    assert s2s.model.jnt_range[jnt].tolist() == pytest.approx([-2.818, -0.888])  # the last trial's lock is gone
+    read = [r["obs"][9 + 2] for r in rec]
+    stuck = rec[4]["joint_pos"][2] - (-1.5)
+    assert all(v == pytest.approx(stuck, abs=1e-6) for v in read[5:]) and all(r["obs"][21 + 2] == 0.0 for r in rec[5:])
+    assert max(r["joint_pos"][2] for r in rec[5:]) - min(r["joint_pos"][2] for r in rec[5:]) > 0.01

@@ -239,3 +239,13 @@ def write_json(path: str | None, out: dict) -> None:
     if path:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         Path(path).write_text(json.dumps(out, indent=1))
+
+
+def write_results(path: str | Path, out: dict, markdown: str) -> dict:
+    """A command's results as ``path``.json and its tables as ``path``.md (printed too); returns ``out``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.with_suffix(".json").write_text(json.dumps(out, indent=1))
+    path.with_suffix(".md").write_text(markdown)
+    print(markdown)
+    return out

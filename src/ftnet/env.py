@@ -281,8 +281,7 @@ class Go1Env(VecEnv):
         """What the Python code of a step branches on besides the config (fixed commands, scripted faults, the fault
         distribution the adaptor phase may swap in): a recorded step bakes these in, so when they change the step is
         recorded anew."""
-        return (id(self._fixed_commands), self.faults is not None and self.faults.scripted,
-                id(self.faults.cfg) if self.faults is not None else None)
+        return (id(self._fixed_commands), self.faults.python_choices() if self.faults is not None else None)
 
     def _check_termination(self) -> None:
         tilt_limit = -math.cos(self.cfg.termination.max_tilt)
@@ -401,7 +400,8 @@ class Go1Env(VecEnv):
         self.commands = self._fixed_commands.clone()
 
     def set_faults(self, specs: list[FaultSpec]) -> None:
-        """Script the motor faults of every world (play and evaluation); resets then keep them."""
+        """Script the faults of every world (play and evaluation; :func:`ftnet.faults.parse_faults` reads them from
+        ``--fault``); resets then keep them."""
         if self.faults is None:
             raise ValueError("this env was built without motor faults (EnvCfg.faults.enabled=False)")
         self.faults.set_scripted(specs)
@@ -421,7 +421,7 @@ class Go1Env(VecEnv):
     def _apply_faults(self) -> None:
         """Strengths for the next physics step (they depend on the episode time: a fault has an onset)."""
         if self.faults is not None:
-            self.faults.apply(self.episode_length_buf)
+            self.faults.apply(self.episode_length_buf, self.dof_pos)
 
     def _compute_observations(self) -> None:
         o_t = observations.policy_obs(self)
@@ -430,6 +430,9 @@ class Go1Env(VecEnv):
         if self.cfg.observations.add_noise:
             noise = (2.0 * torch.rand(o_t.shape, device=self.device, generator=self.generator) - 1.0)
             o_t = o_t + noise * self._noise_scale
+        if self.faults is not None and self.faults.encoder_faults:  # what faulty encoders read (policy only)
+            o_t = self.faults.corrupt(o_t, self.episode_length_buf, self.dof_pos, self.default_dof_pos,
+                                      self.cfg.observations.dof_pos_scale, self.generator)
         o_t = torch.clamp(o_t, -clip, clip)
         groups = {"policy": o_t, "critic": torch.clamp(critic, -clip, clip)}
         if self.cfg.observations.history_length > 0:

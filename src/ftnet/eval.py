@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 from datetime import date
 from pathlib import Path
 
@@ -50,6 +49,30 @@ def parse_variant(text: str) -> tuple[str, list[tuple[str | None, str | None]]]:
             task, _, run = spec.partition(":")
             specs.append((task, run or None))
     return name, specs
+
+
+def resolve_variants(texts: list[str], logdir: str, checkpoint: int) -> list[tuple[str, object, list]]:
+    """Each ``--variant`` as (NAME, task, [checkpoint of each seed]), all checked before anything long runs."""
+    resolved = []
+    for name, specs in (parse_variant(v) for v in texts):
+        seeds = [cli.task_and_checkpoint(task_name, run, logdir, checkpoint) for task_name, run in specs]
+        if len({task.name for task, _ in seeds}) > 1:
+            cli.fail(f"--variant {name}: its trainings are of different tasks ({[t.name for t, _ in seeds]})")
+        resolved.append((name, seeds[0][0], [ckpt for _, ckpt in seeds]))
+    return resolved
+
+
+def policy_factory(task, ckpt, device: str, latent: str, verbose: bool = False):
+    """``factory(env)``: the policy of checkpoint ``ckpt`` acting in ``env`` (``latent``: "adaptor" E_phi or
+    "encoder" E_theta(mu) for FT-Net policies); a checkpoint that does not fit exits 2."""
+    from ftnet.runner import CheckpointError, load_policy
+
+    def factory(env):
+        try:
+            return load_policy(env, task, ckpt, device, latent, verbose=verbose)[1]
+        except CheckpointError as e:
+            cli.fail(str(e))
+    return factory
 
 
 HEURISTIC_BENCHMARK_TITLE = "Heuristic benchmark (Sec. IV-E)"
@@ -175,22 +198,10 @@ def main(argv: list[str] | None = None) -> dict:
             cli.fail(f"--trials must be a positive multiple of 4 (one trial per leg in turn), got {args.trials}")
         options.update(ssr_trials=args.trials, dyn_trials=args.trials, fd_trials_per_leg=max(1, args.trials // 16))
     cfg = EvalCfg(**{**QUICK, **options}) if args.quick else EvalCfg(**options)
-    resolved = []
-    for name, specs in (parse_variant(v) for v in args.variant):  # check everything before the long part
-        seeds = [cli.task_and_checkpoint(task_name, run, args.logdir, args.checkpoint) for task_name, run in specs]
-        if len({task.name for task, _ in seeds}) > 1:
-            cli.fail(f"--variant {name}: its trainings are of different tasks ({[t.name for t, _ in seeds]})")
-        resolved.append((name, seeds[0][0], [ckpt for _, ckpt in seeds]))
-
-    from ftnet.runner import CheckpointError, load_policy
+    resolved = resolve_variants(args.variant, args.logdir, args.checkpoint)
 
     def factory_for(task, ckpt, latent):
-        def factory(env):
-            try:
-                return load_policy(env, task, ckpt, device, latent, verbose=args.verbose)[1]
-            except CheckpointError as e:
-                cli.fail(str(e))
-        return factory
+        return policy_factory(task, ckpt, device, latent, args.verbose)
 
     results = {}
     for name, task, ckpts in resolved:
@@ -216,14 +227,9 @@ def main(argv: list[str] | None = None) -> dict:
     command = cli.command_line("python -m ftnet.eval", argv)
     out = {"date": date.today().isoformat(), "device": device, "card": card, "command": command, "latent": args.latent,
            "protocol": dataclasses.asdict(cfg), "variants": results, "tables": dict(groups)}
-    path = Path(args.out)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.with_suffix(".json").write_text(json.dumps(out, indent=1))
     md = "\n".join(markdown_table({n: results[n] for n in rows}, title, note=i == len(groups) - 1)
                    for i, (title, rows) in enumerate(groups))  # the rates note once, under the last table
-    path.with_suffix(".md").write_text(md)
-    print(md)
-    return out
+    return cli.write_results(args.out, out, md)
 
 
 if __name__ == "__main__":

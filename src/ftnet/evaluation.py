@@ -104,11 +104,11 @@ def make_eval_env(task, num_envs: int, device: str, cfg: EvalCfg, terrain=None):
     return Go1Env(env_cfg, device)
 
 
-def onset_steps(num_envs: int, onset_s: float, spread_s: float, dt: float) -> torch.Tensor:
-    """Onset step per world: trial j of each leg (worlds 4j .. 4j + 3) at onset_s + spread_s * j / (m - 1), m the
-    trials per leg."""
-    m = (num_envs + 3) // 4
-    j = torch.arange(num_envs) // 4
+def onset_steps(num_envs: int, onset_s: float, spread_s: float, dt: float, legs: int = 4) -> torch.Tensor:
+    """Onset step per world: trial j of each leg (worlds 4j .. 4j + 3; ``legs`` = 1: world j) at
+    onset_s + spread_s * j / (m - 1), m the trials per leg."""
+    m = (num_envs + legs - 1) // legs
+    j = torch.arange(num_envs) // legs
     t = onset_s + spread_s * j.double() / max(1, m - 1)
     return torch.round(t / dt).long()
 
@@ -179,13 +179,16 @@ def final_deviation(env, policy, alpha: float, cfg: EvalCfg) -> dict:
 
 
 def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, walk_s: float,
-                    observe=None) -> dict:
-    """Complete failure (alpha = 0) at ``onset_s``; per world: recovered (upright within ``recovery_s``, never
-    fell, and upright at every step after the recovery window) and, over the ``walk_s`` after the recovery
-    window, the mean forward speed. Returns also ``onset`` and ``window_end`` (steps, per world).
+                    observe=None, onset: torch.Tensor | None = None) -> dict:
+    """Complete calf failure (alpha = 0) at ``onset_s`` (:func:`_script_calf_faults`), or, given ``onset`` (N,),
+    the faults scripted in ``env`` (per world, e.g. :meth:`ftnet.faults.FaultState.set_scripted_worlds`) with
+    their onset steps; per world: recovered (upright within ``recovery_s`` of the onset, never fell, and upright at
+    every step after the recovery window) and, over the ``walk_s`` after the recovery window, the mean forward
+    speed. Returns also ``onset`` and ``window_end`` (steps, per world).
     ``observe(k, obs, fell)``, if given, is called after step k with the observation that chose its action and
     which worlds have fallen so far (e.g. to trace the latents through the trials)."""
-    onset = _script_calf_faults(env, 0.0, cfg.onset_s, cfg.onset_spread_s)
+    if onset is None:
+        onset = _script_calf_faults(env, 0.0, cfg.onset_s, cfg.onset_spread_s)
     start_trials(env, cmd)
     n, dt = env.num_envs, env.dt
     window_end = onset + int(cfg.recovery_s / dt)

@@ -1,7 +1,8 @@
 """Sim-to-sim: an exported FT-Net policy (adaptor.pt + actor.pt) driven in MuJoCo's C engine on the CPU.
 
     python -m ftnet.sim2sim --export DIR [--task go1_ft] [--cmd 0.35,0,0] [--fault FR_calf=0.0@5] [--seconds 20]
-                            [--adaptor_every 2] [--trials 64] [--terrain flat|task|KIND] [--json out.json]
+                            [--adaptor_every 2] [--trials 64 [--trial_fault LEG_calf=lock] [--onset_spread_s 0.5]]
+                            [--terrain flat|task|KIND] [--json out.json]
 
 The same scene (``robots/go1/go1.xml`` plus a ground: flat by default, as ``python -m ftnet.eval``'s protocols,
 so that the rates compare; ``--terrain task`` for the task's own training ground) is stepped with
@@ -9,10 +10,12 @@ so that the rates compare; ``--terrain task`` for the task's own training ground
 the policy at 50 Hz (4 physics steps per action), observations built by the env's own definition of o_t
 (:func:`ftnet.observations.compose_policy_obs`) from MuJoCo's state and touch sensors. The adaptor can run at a
 lower rate than the policy (``--adaptor_every k``: e_phi refreshed every k policy steps), as in the paper's
-multi-threaded deployment (Fig. 2). A fault scales the failed motor's gains (Eq. 7) from its onset and applies
-constraint C (Eq. 9) by the joint range, as in training. With ``--trials`` it reports SsR (zero command) and FTL
-(walking command) over trials cycling the failure over the four calves, with the criteria of
-:mod:`ftnet.evaluation`.
+multi-threaded deployment (Fig. 2). Faults (``--fault``, every kind of :mod:`ftnet.faults`) are evaluated by the
+env's own :class:`ftnet.faults.FaultState` and written into the C model as the env writes them into mujoco_warp's:
+gains and effort limits (Eq. 7), constraint C (Eq. 9) and locks by the joint ranges, encoder faults into o_t. With
+``--trials`` it reports SsR (zero command) and FTL (walking command) over trials cycling the failure over the four
+legs (``--trial_fault``, its ``LEG`` replaced by FR, FL, RR, RL in turn; default ``LEG_calf=0.0``, a complete calf
+failure), with the criteria and onsets of :mod:`ftnet.evaluation`.
 """
 
 from __future__ import annotations
@@ -29,8 +32,8 @@ import numpy as np
 import torch
 
 from ftnet import cli, go1
-from ftnet.evaluation import CALVES, EvalCfg, fault_tolerant, per_leg, rate_with_interval
-from ftnet.faults import FaultCfg, FaultSpec, parse_fault_spec
+from ftnet.evaluation import EvalCfg, fault_tolerant, onset_steps, per_leg, rate_with_interval
+from ftnet.faults import FAULT_SYNTAX, FaultCfg, FaultSpec, FaultState, joint_limits, parse_faults
 from ftnet.math import quat_rotate_inverse, quat_yaw
 from ftnet.observations import compose_policy_obs
 from ftnet.scene import build_scene
@@ -58,8 +61,16 @@ class Sim2Sim:
         self._gain0 = m.actuator_gainprm[:, 0].copy()
         self._bias0 = m.actuator_biasprm[:, :3].copy()
         self._force0 = m.actuator_forcerange.copy()
-        self._calf_jnt = [m.joint(f"{go1.JOINT_NAMES[j]}_joint").id for j in go1.CALF_JOINTS]
-        self._range0 = m.jnt_range.copy()
+        self._jnt = [m.joint(f"{name}_joint").id for name in go1.JOINT_NAMES]
+        self._calf_jnt = [self._jnt[j] for j in go1.CALF_JOINTS]
+        self._limits0 = [torch.as_tensor(x[self._jnt], dtype=torch.float64)  # the C model is in double precision
+                         for x in (m.jnt_range, m.jnt_solref, m.jnt_solimp)]
+        self._is_calf = torch.zeros(12, dtype=torch.bool)
+        self._is_calf[list(go1.CALF_JOINTS)] = True
+        fc = self.faults_cfg
+        self._lock_limits = tuple(torch.tensor(x, dtype=torch.float64) for x in (fc.lock_solref, fc.lock_solimp))
+        self.faults = FaultState(1, "cpu", self.dt)
+        self.generator = torch.Generator().manual_seed(seed)
         adr = {m.sensor(i).name: int(m.sensor_adr[i]) for i in range(m.nsensor)}
         self._foot_adr = [adr[s] for s in go1.FOOT_TOUCH_SENSORS]
         self.default = torch.tensor(go1.DEFAULT_JOINT_POS)
@@ -67,18 +78,28 @@ class Sim2Sim:
         self.command_scale = torch.tensor([oc.lin_vel_scale, oc.lin_vel_scale, oc.ang_vel_scale])
         self._gravity = torch.tensor([[0.0, 0.0, -1.0]])
 
-    def set_strength(self, strength: np.ndarray) -> None:
-        """Motor strengths (12,) into the actuators (Eq. 7) and constraint C on weak calves (Eq. 9)."""
-        m = self.model
+    def _joint_angles(self) -> torch.Tensor:
+        return torch.as_tensor(self.data.qpos[7:19], dtype=torch.float32).unsqueeze(0)
+
+    def apply_faults(self, step: int) -> np.ndarray:
+        """The faults in force at policy step ``step`` of the trial into the C model, as :class:`ftnet.faults.
+        MotorFaults` writes them into mujoco_warp's: strengths into the gains and effort limits (Eq. 7), constraint
+        C (Eq. 9) and locks into the joint ranges and limit parameters. Returns the strengths (12,)."""
+        f, m = self.faults, self.model
+        f.update(torch.tensor([step]), self._joint_angles(), self.generator)
+        strength = f.strength[0].double().numpy()
         m.actuator_gainprm[:, 0] = strength * self._gain0
         m.actuator_biasprm[:, :3] = strength[:, None] * self._bias0
         m.actuator_forcerange[:] = strength[:, None] * self._force0
-        m.jnt_range[:] = self._range0
-        for k, j in enumerate(go1.CALF_JOINTS):
-            if strength[j] < self.faults_cfg.s_thres:
-                m.jnt_range[self._calf_jnt[k], 0] = -self.faults_cfg.calf_limit
+        rng, solref, solimp = joint_limits(f, self._limits0[0], self._is_calf, self.faults_cfg, self._limits0[1],
+                                           self._limits0[2], *self._lock_limits)
+        m.jnt_range[self._jnt] = rng[0].double().numpy()
+        m.jnt_solref[self._jnt] = solref[0].double().numpy()
+        m.jnt_solimp[self._jnt] = solimp[0].double().numpy()
+        return strength
 
-    def observe(self, cmd: torch.Tensor, last_action: torch.Tensor) -> torch.Tensor:
+    def observe(self, cmd: torch.Tensor, last_action: torch.Tensor, step: int = 0) -> torch.Tensor:
+        """o_t at policy step ``step`` of the trial (encoder faults read as :meth:`FaultState.corrupt` says)."""
         d = self.data
         q = torch.as_tensor(d.qpos, dtype=torch.float32)
         qd = torch.as_tensor(d.qvel, dtype=torch.float32)
@@ -86,11 +107,16 @@ class Sim2Sim:
         contact = torch.as_tensor(d.sensordata[self._foot_adr] > self.obs_cfg.contact_threshold)
         o = compose_policy_obs(self.obs_cfg, qd[3:6], g, cmd, q[7:19], qd[6:18], last_action, contact,
                                self.default, self.command_scale)
+        if self.faults.encoder_faults:
+            o = self.faults.corrupt(o.unsqueeze(0), torch.tensor([step]), self._joint_angles(), self.default,
+                                    self.obs_cfg.dof_pos_scale, self.generator)[0]
         return torch.clamp(o, -self.obs_cfg.clip, self.obs_cfg.clip)
 
     def run(self, seconds: float, cmd: tuple[float, float, float], faults: list[FaultSpec]) -> list[dict]:
-        """One trial from the standing pose; a record per policy step."""
+        """One trial from the standing pose under ``faults`` (kept for the next trials until others are given); a
+        record per policy step."""
         m, d = self.model, self.data
+        self.faults.set_scripted(faults)
         mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
         d.qpos[7:19] += self.rng.uniform(-0.05, 0.05, 12)
         mujoco.mj_forward(m, d)
@@ -102,12 +128,8 @@ class Sim2Sim:
         tilt_limit = self.cfg.termination.max_tilt
         with torch.inference_mode():
             for k in range(int(seconds / self.dt)):
-                strength = np.ones(12)
-                for f in faults:
-                    if k >= round(f.onset_s / self.dt):
-                        strength[f.joint] = f.alpha
-                self.set_strength(strength)
-                o = self.observe(cmd_t, action)
+                strength = self.apply_faults(k)
+                o = self.observe(cmd_t, action, k)
                 if history is None:
                     history = o.expand(self.history_length, -1).clone()
                 if latent is None or k % self.adaptor_every == 0:
@@ -122,7 +144,8 @@ class Sim2Sim:
                 yaw = float(quat_yaw(quat)[0])
                 vx = math.cos(yaw) * d.qvel[0] + math.sin(yaw) * d.qvel[1]  # forward speed, heading frame
                 records.append({"t": (k + 1) * self.dt, "height": float(d.qpos[2]), "up": float(up), "vx": vx,
-                                "fell": up < math.cos(tilt_limit), "alpha": strength.tolist()})
+                                "fell": up < math.cos(tilt_limit), "alpha": strength.tolist(),
+                                "joint_pos": d.qpos[7:19].tolist(), "obs": o.tolist()})
                 if records[-1]["fell"]:
                     break
         return records
@@ -145,10 +168,16 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--export", required=True, help="directory written by play.py --export")
     p.add_argument("--task", default="go1_ft")
     p.add_argument("--cmd", default="0.35,0,0")
-    p.add_argument("--fault", action="append", default=[])
+    p.add_argument("--fault", action="append", default=[], metavar="TARGET[:enc]=VALUE[@SECONDS]",
+                   help=f"a fault of the single run, repeatable: {FAULT_SYNTAX}")
     p.add_argument("--seconds", type=float, default=20.0)
     p.add_argument("--adaptor_every", type=int, default=1, help="refresh e_phi every k policy steps")
     p.add_argument("--trials", type=int, default=0, help="SsR and FTL over this many trials each (0: one run)")
+    p.add_argument("--trial_fault", default="LEG_calf=0.0", metavar="TEMPLATE",
+                   help="--trials: the fault of each trial, LEG replaced by FR, FL, RR, RL in turn, without @SECONDS "
+                        "(the protocol's onset), e.g. LEG_calf=lock, LEG_leg=0.0, LEG_calf:enc=stuck")
+    p.add_argument("--onset_spread_s", type=float, default=0.0,
+                   help="--trials: spread each leg's onsets over this many seconds, as python -m ftnet.eval does")
     p.add_argument("--terrain", default="flat", choices=("task", *get_args(TerrainKind)),
                    help="the ground: flat (default, as ftnet.eval's protocols), task (the task's training ground), "
                         "or a kind of ftnet.terrain (undulating, slope, cobble, steps)")
@@ -164,9 +193,15 @@ def main(argv: list[str] | None = None) -> dict:
     except (ValueError, AssertionError):
         cli.fail(f"--cmd must be vx,vy,wz, got {args.cmd!r}")
     try:
-        faults = [parse_fault_spec(f) for f in args.fault]
+        faults = parse_faults(args.fault)
     except ValueError as e:
         cli.fail(f"--fault: {e}")
+    if "LEG" not in args.trial_fault or "@" in args.trial_fault:
+        cli.fail(f"--trial_fault must name LEG and no onset, e.g. LEG_calf=lock, got {args.trial_fault!r}")
+    try:
+        trial_faults = {leg: parse_faults([args.trial_fault.replace("LEG", leg)]) for leg in go1.LEGS}
+    except ValueError as e:
+        cli.fail(f"--trial_fault: {e}")
     if not (Path(args.export) / "adaptor.pt").is_file():
         cli.fail(f"{args.export} has no adaptor.pt / actor.pt: write them with play.py --export DIR")
     torch.set_num_threads(1)
@@ -174,19 +209,24 @@ def main(argv: list[str] | None = None) -> dict:
     out: dict = {"task": task.name, "export": str(args.export), "adaptor_every": args.adaptor_every,
                  "terrain": task.env.terrain.kind}
     if args.trials > 0:
-        cfg = EvalCfg()
+        cfg = EvalCfg(onset_spread_s=args.onset_spread_s)
         ssr, walk = [], []
+        onsets = onset_steps(args.trials, cfg.onset_s, cfg.onset_spread_s, runner.dt).tolist()
         for i in range(args.trials):
-            spec = [FaultSpec(CALVES[i % 4], 0.0, cfg.onset_s)]
-            rec = runner.run(cfg.onset_s + cfg.recovery_s + cfg.hold_s, (0.0, 0.0, 0.0), spec)
-            ssr.append(trial_outcome(rec, cfg, cfg.hold_s)[0])
-            rec = runner.run(cfg.onset_s + cfg.recovery_s + cfg.walk_s, (cfg.speed, 0.0, 0.0), spec)
-            walk.append(trial_outcome(rec, cfg, cfg.walk_s))
+            onset_s = onsets[i] * runner.dt
+            trial = dataclasses.replace(cfg, onset_s=onset_s)
+            spec = [dataclasses.replace(f, onset_s=onset_s) for f in trial_faults[go1.LEGS[i % 4]]]
+            rec = runner.run(onset_s + cfg.recovery_s + cfg.hold_s, (0.0, 0.0, 0.0), spec)
+            ssr.append(trial_outcome(rec, trial, cfg.hold_s)[0])
+            rec = runner.run(onset_s + cfg.recovery_s + cfg.walk_s, (cfg.speed, 0.0, 0.0), spec)
+            walk.append(trial_outcome(rec, trial, cfg.walk_s))
         ssr = torch.tensor(ssr, dtype=torch.bool)
         ftl = fault_tolerant({"recovered": torch.tensor([ok for ok, _ in walk], dtype=torch.bool),
                               "mean_speed": torch.tensor([speed for _, speed in walk])}, cfg)
         (ssr_rate, ssr_ci), (ftl_rate, ftl_ci) = rate_with_interval(ssr), rate_with_interval(ftl)
-        out.update(SsR=ssr_rate, SsR_ci95=ssr_ci, FTL=ftl_rate, FTL_ci95=ftl_ci, trials=args.trials)
+        out.update(SsR=ssr_rate, SsR_ci95=ssr_ci, FTL=ftl_rate, FTL_ci95=ftl_ci, trials=args.trials,
+                   trial_fault=args.trial_fault, onset_spread_s=args.onset_spread_s,
+                   FTL_vx_after=sum(speed for _, speed in walk) / len(walk))
         out["per_leg"] = {"SsR": per_leg(ssr), "FTL": per_leg(ftl)}
     else:
         rec = runner.run(args.seconds, cmd, faults)
