@@ -48,6 +48,13 @@ def test_same_observation_as_the_env(exported, ft_task):
     assert torch.equal(o_c[45:][clear], o_w[45:][clear])
 
 
+def test_a_trial_runs_its_whole_horizon(exported, ft_task):
+    """0.58 s is 29 policy steps, though 0.58 / 0.02 is 28.999999999999996 in floating point: a trial whose onset
+    is spread to a non-round time must not lose its last step (it would then count as not recovered)."""
+    _, d = exported
+    assert len(Sim2Sim(d, ft_task).run(0.58, (0.0, 0.0, 0.0), [])) == 29
+
+
 def test_fault_and_adaptor_rate(exported, ft_task):
     _, d = exported
     s2s = Sim2Sim(d, ft_task, adaptor_every=2)

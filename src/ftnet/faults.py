@@ -370,21 +370,27 @@ class FaultState:
         """Per-world scripted faults (evaluation): strengths ``alpha`` (N, 12) from policy step ``onset_steps``
         (N, 12) on (NEVER: healthy), weak motors unless ``kind`` says otherwise, no encoder fault unless given;
         healthy strengths 1, kept over resets."""
+        kind = kind if kind is not None else torch.zeros_like(self.kind)
+        enc_kind = enc_kind if enc_kind is not None else torch.zeros_like(self.enc_kind)
+        enc_onset = enc_onset if enc_onset is not None else torch.full_like(self.enc_onset, NEVER)
+        # a fault scripted again as it was keeps what it captured (a lock's angle, a stuck reading), as a live
+        # viewer needs when it adds a fault to others; a new or changed one starts afresh at its onset
+        self._latched = self._latched & (self.fault_onset == onset_steps) & (self.kind == kind)
+        self._enc_latched = self._enc_latched & (self.enc_onset == enc_onset) & (self.enc_kind == enc_kind)
         self.scripted = True
         self.healthy.fill_(1.0)
         self.fault_alpha.copy_(alpha)
         self.fault_onset.copy_(onset_steps)
-        self.kind.copy_(kind if kind is not None else torch.zeros_like(self.kind))
+        self.kind.copy_(kind)
         self.period.copy_(period if period is not None else torch.ones_like(self.period))
-        self.enc_kind.copy_(enc_kind if enc_kind is not None else torch.zeros_like(self.enc_kind))
+        self.enc_kind.copy_(enc_kind)
         self.enc_value.copy_(enc_value if enc_value is not None else torch.zeros_like(self.enc_value))
-        self.enc_onset.copy_(enc_onset if enc_onset is not None else torch.full_like(self.enc_onset, NEVER))
+        self.enc_onset.copy_(enc_onset)
         # host reads, once per script (not in a step): what the steps must compute
         flags = torch.stack([(self.kind == MOTOR_KINDS.index("intermittent_random")).any(),
                              (self.enc_kind == 1 + ENCODER_KINDS.index("enc_noise")).any(),
                              (self.enc_kind > 0).any()]).tolist()
         self.random_draws, self.encoder_faults = flags[0] or flags[1], flags[2]
-        self.restart(torch.ones(self.num_envs, dtype=torch.bool, device=self.device))
 
     def restart(self, mask: torch.Tensor) -> None:
         """A new episode in the worlds of ``mask``: their faults start again from their onsets."""

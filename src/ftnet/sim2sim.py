@@ -117,6 +117,7 @@ class Sim2Sim:
         record per policy step."""
         m, d = self.model, self.data
         self.faults.set_scripted(faults)
+        self.faults.restart(torch.ones(1, dtype=torch.bool))  # a new trial: every fault starts at its onset
         mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
         d.qpos[7:19] += self.rng.uniform(-0.05, 0.05, 12)
         mujoco.mj_forward(m, d)
@@ -127,7 +128,7 @@ class Sim2Sim:
         records = []
         tilt_limit = self.cfg.termination.max_tilt
         with torch.inference_mode():
-            for k in range(int(seconds / self.dt)):
+            for k in range(int(round(seconds / self.dt))):  # round: 8.34 s / 0.02 s is 416.99999...
                 strength = self.apply_faults(k)
                 o = self.observe(cmd_t, action, k)
                 if history is None:
