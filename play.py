@@ -4,6 +4,7 @@
     python play.py --task go1_flat --load_run <run> --cmd 0.5,0,0 --steps 500 --json out.json --video out.mp4
     python play.py --task go1_ft --cmd 0.35,0,0 --steps 1000 --fault FR_calf=0.0@10
     python play.py --load_run pretrained/go1_ft --cmd 0.35,0,0 --fault FR_calf=0.0@4 --plot out/   # a committed policy
+    python play.py --load_run pretrained/go1_ft_acdr --viewer            # live: drive it and break its motors
 
 Observation noise is off. ``--json`` writes one record per policy step for world 0 (torques as applied by the
 simulator); ``--video`` renders world 0 offscreen with MuJoCo's Renderer (needs an OpenGL backend: MUJOCO_GL=egl or
@@ -56,6 +57,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--plot", default=None, metavar="DIR",
                    help="write DIR/velocity.png (Fig. 6 style) and DIR/gait.png (Fig. 7 style) for world 0")
     p.add_argument("--verbose", action="store_true", help="print rsl-rl's model summary")
+    p.add_argument("--viewer", nargs="?", const="auto", default=None, choices=("auto", "viser", "native"),
+                   help="watch and drive the policy live instead: viser (in the browser, --port), native (MuJoCo's "
+                        "desktop viewer) or auto (native where a display is set, else the browser); faults and "
+                        "commands are set while it runs")
+    p.add_argument("--port", type=int, default=8080, help="--viewer viser: the port to serve on (default 8080)")
     p.add_argument("--fault", action="append", default=[], metavar="TARGET[:enc]=VALUE[@SECONDS]",
                    help=f"a fault, repeatable (without @SECONDS from t = 0): {FAULT_SYNTAX}")
     return p.parse_args(argv)
@@ -114,6 +120,8 @@ def main(argv: list[str] | None = None) -> dict:
     except ValueError as e:
         cli.fail(f"--fault: {e}")
     task, ckpt = cli.task_and_checkpoint(args.task, args.load_run, args.logdir, args.checkpoint)
+    if args.viewer is not None:
+        return live(args, task, ckpt, device, cmd, faults)
 
     import torch
     from ftnet.env import Go1Env
@@ -200,6 +208,46 @@ def main(argv: list[str] | None = None) -> dict:
             json.dump(out, f)
         print(f"[ftnet] trajectory written to {args.json}")
     return summary
+
+
+def live(args: argparse.Namespace, task, ckpt, device: str, cmd, faults) -> dict:
+    """``--viewer``: the policy live in the browser or MuJoCo's desktop viewer (ftnet.viewer); ``--fault`` faults
+    are in force from the start."""
+    from ftnet.viewer.native import has_display
+
+    kind = args.viewer if args.viewer != "auto" else ("native" if has_display() else "viser")
+    if kind == "native" and not has_display():
+        cli.fail("--viewer native needs a desktop display (DISPLAY or WAYLAND_DISPLAY is not set); the browser viewer "
+                 "works without one: --viewer viser (then open the printed URL, through a forwarded port on a remote "
+                 "machine)")
+    if kind == "viser":
+        try:
+            import viser  # noqa: F401
+        except ImportError:
+            cli.fail('--viewer viser needs viser: pip install -e ".[viewer]"')
+    from ftnet.runner import CheckpointError
+    from ftnet.viewer.session import LiveSession
+
+    cli.setup_torch(device)
+    try:
+        session = LiveSession(task, ckpt, device, args.latent, cmd or (0.35, 0.0, 0.0))
+    except CheckpointError as e:
+        cli.fail(str(e))
+    for spec in faults:
+        session.set_fault(spec)
+    if kind == "native":
+        from ftnet.viewer.native import serve
+
+        steps = serve(session)
+    else:
+        from ftnet.viewer.browser import BrowserViewer
+
+        viewer = BrowserViewer(session, port=args.port)
+        print(f"[ftnet] viewer of {ckpt} at {viewer.url()} (on a remote machine: ssh -L {viewer.port}:localhost:"
+              f"{viewer.port} HOST, then open that URL here); Ctrl-C stops", flush=True)
+        steps = viewer.serve()
+        viewer.stop()
+    return {"checkpoint": str(ckpt), "viewer": kind, "steps": steps}
 
 
 def summarize(records: list[dict], settle_s: float, onset_s: float | None = None) -> dict:

@@ -3,6 +3,7 @@ encoder faults, their sampling in training, against hand-worked numbers."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -237,3 +238,32 @@ def test_bad_kinds_are_refused():
         FaultCfg(kinds={"weak": 0.0})
     with pytest.raises(ValueError, match="unknown fault kind"):
         FaultSpec(2, 0.0, 0.0, "frozen")
+
+
+def test_zoo_training_steps_draw_no_host_copies(monkeypatch):
+    """go1_ft_zoo's env with its step recorded (the CPU stand-in of the CUDA graph) and episodes of 0.1 s, so that
+    worlds reset and draw new faults inside the step: the kinds' weights were copied to the device once, when the
+    env was made (a host-to-device copy would break a CUDA graph's capture); 30 steps run, finite, and draw faults
+    of several kinds."""
+    from ftnet import faults
+    from ftnet.env import Go1Env
+    from ftnet.registry import load_task
+
+    task = load_task("go1_ft_zoo")
+    cfg = dataclasses.replace(task.env, num_envs=16, terrain=dataclasses.replace(task.env.terrain, kind="flat"),
+                              termination=dataclasses.replace(task.env.termination, episode_length_s=0.1),
+                              sim=dataclasses.replace(task.env.sim, capture_env_step=True))
+    env = Go1Env(cfg, "cpu")
+
+    def no_copy(*_):
+        raise AssertionError("kind_cdf called inside a step")
+
+    monkeypatch.setattr(faults, "kind_cdf", no_copy)
+    seen = set()
+    g = torch.Generator().manual_seed(0)
+    with torch.inference_mode():
+        for _ in range(30):
+            env.step(0.3 * torch.randn(16, 12, generator=g))
+            seen |= set(env.faults.kind.unique().tolist()) | {10 + k for k in env.faults.enc_kind.unique().tolist()}
+    assert env._step_graph.recorded and int(env.nonfinite_resets) == 0
+    assert len(seen) >= 4  # weak (0) and no encoder fault (10) at least, with locks, intermittents, encoder faults

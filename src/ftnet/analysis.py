@@ -181,16 +181,32 @@ class ReestablishNet(nn.Module):
         return mean, log_std.clamp(-6.0, 2.0).exp()
 
 
-def train_reestablish(latents: torch.Tensor, mu: torch.Tensor, epochs: int = 300, seed: int = 0) -> ReestablishNet:
-    """Fit E_phi^R by the Gaussian negative log-likelihood (full batch, Adam)."""
+def train_reestablish(latents: torch.Tensor, mu: torch.Tensor, epochs: int = 300, seed: int = 0,
+                      failed_weight: float | None = None) -> ReestablishNet:
+    """Fit E_phi^R by the Gaussian negative log-likelihood (full batch, Adam).
+
+    ``failed_weight`` (not in the paper; the live viewer's estimator): the mean is fitted by squared error with the
+    motor strengths below 1 (failed motors, 1 of 12 in a faulty sample) weighted by this, and the standard
+    deviation by the likelihood around that mean (detached). The plain likelihood lets a rare failed motor be
+    explained by a wide standard deviation instead of a lower mean: on go1_ft_acdr's held-out rollouts it left the
+    estimate of a severe failure (alpha < 0.1) 0.95 from the truth, the fit with weight 5 0.52, and healthy motors
+    0.002 and 0.025 from 1 (``python scripts/fit_reestablish.py --load_run pretrained/go1_ft_acdr --worlds 192
+    --steps 400 --failed_weight W --out X``, W = 0 and 5; weights 1, 3, 10 and 20 gave 0.80, 0.55, 0.44 and 0.30
+    for a severe failure, 0.027, 0.016, 0.034 and 0.23 for a healthy motor)."""
     torch.manual_seed(seed)
     x, y = latents.reshape(-1, latents.shape[-1]).float(), mu.reshape(-1, mu.shape[-1]).float()
     net = ReestablishNet(x.shape[-1], y.shape[-1]).to(x.device)
     opt = torch.optim.Adam(net.parameters(), lr=3e-3)
     nll = nn.GaussianNLLLoss()
+    if failed_weight is not None:
+        w = torch.ones_like(y)
+        w[:, :12] = torch.where(y[:, :12] < 1.0, failed_weight, 1.0)
     for _ in range(epochs):
         mean, std = net(x)
-        loss = nll(mean, y, std.square())
+        if failed_weight is None:
+            loss = nll(mean, y, std.square())
+        else:
+            loss = (w * (mean - y).square()).mean() + nll(mean.detach(), y, std.square())
         opt.zero_grad()
         loss.backward()
         opt.step()

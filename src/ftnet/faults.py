@@ -139,8 +139,15 @@ def _eq8_alpha(n: int, cfg: FaultCfg, generator, device) -> torch.Tensor:
     return torch.where(severe, u * cfg.s_thres, cfg.s_thres + u * (1.0 - cfg.s_thres))
 
 
+def kind_cdf(cfg: FaultCfg, device) -> torch.Tensor:
+    """The cumulative weights of ``cfg.kinds`` over :data:`SAMPLED_KINDS` (a host-to-device copy: made outside the
+    captured step, :class:`MotorFaults` keeps it)."""
+    weights = torch.tensor([cfg.kinds.get(k, 0.0) for k in SAMPLED_KINDS], device=device)
+    return torch.cumsum(weights / weights.sum(), 0)
+
+
 def sample_episode_faults(n: int, cfg: FaultCfg, generator: torch.Generator | None, device, dt: float,
-                          max_episode_length: int) -> dict[str, torch.Tensor]:
+                          max_episode_length: int, cdf: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
     """The faults of ``n`` new episodes, as :class:`FaultState`'s per-joint tensors (n, 12): ``healthy``,
     ``fault_alpha``, ``fault_onset``, ``kind``, ``period``, ``enc_kind``, ``enc_value``, ``enc_onset``; all on the
     device, without host synchronisation.
@@ -149,7 +156,7 @@ def sample_episode_faults(n: int, cfg: FaultCfg, generator: torch.Generator | No
     U{0 .. episode length - 1}. Its kind is Eq. 8 on one joint (the paper) or, with ``cfg.kinds``, drawn from that
     mixture: "lock" and "intermittent" take Eq. 8's joint (strength 0 while locked or cut out), "leg" and
     "two_legs" Eq. 8's alpha on every joint of one leg, or of one front and one rear leg, the encoder kinds Eq. 8's
-    joint with its motor healthy."""
+    joint with its motor healthy. ``cdf``: :func:`kind_cdf` of ``cfg``, made here if not given."""
     kw = dict(device=device, generator=generator)
     strength, joint = sample_faults(n, cfg, generator, device)
     ids = torch.arange(go1.NUM_JOINTS, device=device)
@@ -165,8 +172,7 @@ def sample_episode_faults(n: int, cfg: FaultCfg, generator: torch.Generator | No
            "enc_kind": torch.zeros_like(never), "enc_value": torch.zeros_like(healthy), "enc_onset": never}
     if cfg.paper_only:  # Eq. 8 alone: no more random numbers drawn than the paper's model needs
         return {**out, "fault_alpha": strength, "fault_onset": torch.where(onehot, onset, never)}
-    weights = torch.tensor([cfg.kinds.get(k, 0.0) for k in SAMPLED_KINDS], device=device)
-    cdf = torch.cumsum(weights / weights.sum(), 0)
+    cdf = kind_cdf(cfg, device) if cdf is None else cdf
     which = (torch.rand(n, 1, **kw) > cdf[:-1]).sum(dim=1)  # index into SAMPLED_KINDS
     is_kind = {k: (which == i).unsqueeze(1) for i, k in enumerate(SAMPLED_KINDS)}
     alpha = strength.gather(1, joint.unsqueeze(1))  # Eq. 8's alpha, (n, 1)
@@ -480,7 +486,10 @@ class MotorFaults(FaultState):
         self._sampled_flags()
 
     def _sampled_flags(self) -> None:
-        """``random_draws`` and ``encoder_faults`` of the sampled distribution ``cfg``."""
+        """``random_draws``, ``encoder_faults`` and the kinds' cumulative weights of the sampled distribution ``cfg``
+        (the weights made only when ``cfg`` changed, so never inside a captured step)."""
+        if getattr(self, "_cdf_cfg", None) is not self.cfg:
+            self._cdf, self._cdf_cfg = kind_cdf(self.cfg, self.device), self.cfg
         k = self.cfg.kinds
         self.random_draws = (k.get("intermittent", 0.0) > 0.0 and self.cfg.intermittent_random_share > 0.0
                              or k.get("encoder_noise", 0.0) > 0.0)
@@ -498,7 +507,7 @@ class MotorFaults(FaultState):
             return
         self._sampled_flags()  # the adaptor phase may have swapped its cfg in
         new = sample_episode_faults(self.num_envs, self.cfg, self.generator, self.device, self.dt,
-                                    self.max_episode_length)
+                                    self.max_episode_length, self._cdf)
         m1 = mask.unsqueeze(1)
         for name in ("healthy", "fault_alpha", "fault_onset", "kind", "period", "enc_kind", "enc_value", "enc_onset"):
             setattr(self, name, torch.where(m1, new[name], getattr(self, name)))
