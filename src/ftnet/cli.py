@@ -244,8 +244,7 @@ def write_json(path: str | None, out: dict) -> None:
 def write_results(path: str | Path, out: dict, markdown: str) -> dict:
     """A command's results as ``path``.json and its tables as ``path``.md (printed too); returns ``out``."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.with_suffix(".json").write_text(json.dumps(out, indent=1))
+    write_json(str(path.with_suffix(".json")), out)
     path.with_suffix(".md").write_text(markdown)
     print(markdown)
     return out

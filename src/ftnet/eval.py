@@ -51,6 +51,19 @@ def parse_variant(text: str) -> tuple[str, list[tuple[str | None, str | None]]]:
     return name, specs
 
 
+def add_variant_args(p: argparse.ArgumentParser, required: bool) -> None:
+    """``--variant`` (repeatable, several seeds comma-separated), ``--logdir``, ``--checkpoint``, ``--device``: the
+    policies a command evaluates (this module and :mod:`ftnet.fault_zoo`; :func:`resolve_variants` reads them)."""
+    p.add_argument("--variant", action="append", required=required, default=None if required else [],
+                   metavar="NAME=TASK[:RUN]|NAME=DIR",
+                   help="a policy to evaluate: a task and its run under --logdir (default the latest), or a "
+                        "directory of checkpoints such as pretrained/go1_ft (the task read from the checkpoint); "
+                        "NAME=A,B: the trainings (seeds) of one variant")
+    p.add_argument("--logdir", default="logs")
+    p.add_argument("--checkpoint", type=int, default=-1)
+    p.add_argument("--device", default=None)
+
+
 def resolve_variants(texts: list[str], logdir: str, checkpoint: int) -> list[tuple[str, object, list]]:
     """Each ``--variant`` as (NAME, task, [checkpoint of each seed]), all checked before anything long runs."""
     resolved = []
@@ -164,12 +177,7 @@ def _rate(r: dict, key: str) -> str:
 
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--variant", action="append", required=True, metavar="NAME=TASK[:RUN]|NAME=DIR",
-                   help="a policy to evaluate: a task and its run under --logdir (default the latest), or a "
-                        "directory of checkpoints such as pretrained/go1_ft (the task read from the checkpoint)")
-    p.add_argument("--logdir", default="logs")
-    p.add_argument("--checkpoint", type=int, default=-1)
-    p.add_argument("--device", default=None)
+    add_variant_args(p, required=True)
     p.add_argument("--latent", choices=("adaptor", "encoder"), default="adaptor")
     p.add_argument("--with_encoder", action="store_true",
                    help="for variants with an adaptor, also SsR / DynR / FTL with the privileged latent E_theta(mu) "

@@ -155,17 +155,13 @@ def machine() -> str:
 
 
 def main(argv: list[str] | None = None) -> dict:
-    from ftnet.eval import policy_factory, resolve_variants
+    from ftnet.eval import QUICK, add_variant_args, policy_factory, resolve_variants
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--variant", action="append", default=[], metavar="NAME=DIR[,DIR...]|NAME=TASK[:RUN]",
-                   help="a policy (as python -m ftnet.eval takes it; several seeds pool their trials)")
+    add_variant_args(p, required=False)  # a variant of several seeds pools their trials
     p.add_argument("--merge", nargs="+", default=None, metavar="JSON",
                    help="instead of evaluating: join the variants of zoo tables run with the same rows and protocol "
                         "(e.g. by two processes side by side) into --out")
-    p.add_argument("--logdir", default="logs")
-    p.add_argument("--checkpoint", type=int, default=-1)
-    p.add_argument("--device", default=None)
     p.add_argument("--trials", type=int, default=16, help="trials per row and seed (default 16)")
     p.add_argument("--onset_spread_s", type=float, default=0.5,
                    help="the onsets of a row's trials spread evenly over this many seconds after 2 s (default 0.5, "
@@ -191,7 +187,7 @@ def main(argv: list[str] | None = None) -> dict:
         cli.fail(f"--trials must be at least 2, got {args.trials}")
     device = cli.resolve_device(args.device)
     cli.setup_torch(device)
-    quick = dict(onset_s=0.2, recovery_s=0.2, hold_s=0.2, walk_s=0.4) if args.quick else {}
+    quick = {k: QUICK[k] for k in ("onset_s", "recovery_s", "hold_s", "walk_s")} if args.quick else {}
     cfg = EvalCfg(onset_spread_s=args.onset_spread_s, **quick)
     resolved = resolve_variants(args.variant, args.logdir, args.checkpoint)
     variants = {}

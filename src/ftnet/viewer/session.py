@@ -47,7 +47,6 @@ class LiveSession:
             if self.is_ftnet else None
         self.lock = threading.RLock()
         self.dt = self.env.dt
-        self.steps_per_s = 1.0 / self.dt
         self.faults: dict[int, FaultSpec] = {}  # drive faults set live, by joint
         self.encoder_faults: dict[int, FaultSpec] = {}
         self.command = tuple(float(c) for c in cmd)
