@@ -54,6 +54,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "the default on CUDA, asked for explicitly: a failed capture is an error, not a fallback")
     p.add_argument("--cuda_graph_capture_mode", default="global", choices=("global", "thread_local", "relaxed"),
                    help="capture_error_mode of that graph's capture (TrainCfg.cuda_graph_capture_mode)")
+    p.add_argument("--matmul_precision", choices=cli.MATMUL_PRECISIONS, default=None,
+                   help="float32 matmul precision (TrainCfg.matmul_precision; default: the task's, 'highest'); "
+                        "'high' uses TF32 tensor cores on CUDA")
     p.add_argument("--capture_env_step", action="store_true",
                    help="the torch part of env.step recorded once and replayed as a CUDA graph "
                         "(SimCfg.capture_env_step, ftnet.capture); the default on CUDA")
@@ -144,7 +147,10 @@ def main(argv: list[str] | None = None) -> Path:
     from ftnet.env import Go1Env
     from ftnet.runner import CheckpointError, FTNetRunner
 
-    cli.setup_torch(device)
+    train_cfg = task.train
+    if args.matmul_precision is not None:
+        train_cfg = dataclasses.replace(train_cfg, matmul_precision=args.matmul_precision)
+    cli.setup_torch(device, train_cfg.matmul_precision)
     torch.manual_seed(seed)
     env_cfg = dataclasses.replace(task.env, num_envs=num_envs, seed=seed)
     env_cfg = cli.with_reward_weights(env_cfg, rewards)
@@ -153,7 +159,6 @@ def main(argv: list[str] | None = None) -> Path:
     graph_ppo, capture_step, by_default = graph_path(device, args)
     if capture_step:
         env_cfg = dataclasses.replace(env_cfg, sim=dataclasses.replace(env_cfg.sim, capture_env_step=True))
-    train_cfg = task.train
     if args.max_iterations is not None:
         train_cfg = dataclasses.replace(train_cfg, max_iterations=args.max_iterations)
     if args.save_interval is not None:
@@ -259,6 +264,7 @@ def main(argv: list[str] | None = None) -> Path:
         "path": "default" if by_default else "eager" if not (graph_ppo or capture_step) else "graphs asked for",
         "cuda_graph_ppo": graph_ppo,
         "capture_env_step": capture_step,
+        "matmul_precision": train_cfg.matmul_precision,
         "env_steps": steps,
         "wall_time_s": t_end - t_start,
         "learn_time_s": t_end - t_learn,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
+import torch
 
 from ftnet import bench
 
@@ -66,6 +67,14 @@ def test_train_flags_take_only_what_passed_and_paid():
     stale = {**counted, "per_step": {**counted["per_step"], "worlds": [0, 3, 29]}}  # 29 > 2 * 9 + 10
     assert mod.train_flags({**good, "captured_step_vs_eager": {"go1_ft": stale}}) == ["--cuda_graph_ppo"]
     assert mod.train_flags({"rows": []}) == []
+
+
+def test_tf32_changes_nothing_on_the_cpu():
+    """TF32 is a CUDA tensor-core format: on the CPU, GraphPPO at matmul precision "high" computes exactly what it
+    computes at "highest" (the comparison a card's bench makes, where it measures the difference)."""
+    r = bench.compare_matmul_precision("cpu", "high", updates=2, num_envs=8)
+    assert r["max_rel_loss_diff"] == 0.0 and r["max_param_diff"] == 0.0
+    assert torch.get_float32_matmul_precision() == "highest"  # put back
 
 
 def test_recorded_step_check_on_the_cpu_finds_no_difference():

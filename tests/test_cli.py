@@ -36,6 +36,21 @@ def test_train_writes_checkpoint_events_and_config(run_dir):
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["env_steps"] == 2 * 24 * 4
     assert summary["path"] == "eager" and not summary["cuda_graph_ppo"]  # the CPU default
+    assert summary["matmul_precision"] == cfg["train"]["matmul_precision"] == "highest"  # float32, as committed
+
+
+def test_matmul_precision_from_the_command_line(tmp_path):
+    """--matmul_precision high reaches torch (TF32 matmuls on CUDA) and the run's config and summary."""
+    try:
+        d = train.main(["--task", "go1_flat", "--num_envs", "2", "--max_iterations", "1", "--device", "cpu",
+                        "--logdir", str(tmp_path), "--matmul_precision", "high"])
+        assert torch.get_float32_matmul_precision() == "high"
+    finally:
+        torch.set_float32_matmul_precision("highest")
+    assert json.loads((d / "config.json").read_text())["train"]["matmul_precision"] == "high"
+    assert json.loads((d / "summary.json").read_text())["matmul_precision"] == "high"
+    r = _run("train.py", "--matmul_precision", "tf32", "--device", "cpu", "--logdir", str(tmp_path))
+    assert r.returncode == 2 and "invalid choice" in r.stderr
 
 
 def test_play_loads_the_run_and_writes_json(run_dir, tmp_path):

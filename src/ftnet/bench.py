@@ -162,6 +162,30 @@ def compare_graph_ppo(device: str, updates: int = 3, num_envs: int = 4096, captu
             "captured": bool(algs[1].use_cuda_graph and algs[1]._graph is not None), "capture_mode": capture_mode}
 
 
+def compare_matmul_precision(device: str, precision: str = "high", updates: int = 3, num_envs: int = 4096) -> dict:
+    """GraphPPO on the same rollout of the trivial env at float32 matmuls ("highest") and at ``precision`` (TF32 on
+    CUDA with "high"), ``updates`` updates with the same permutations: the largest relative loss difference and the
+    largest parameter difference (what TF32 changes in PPO's arithmetic; measured, not asserted)."""
+    kept = torch.get_float32_matmul_precision()
+    losses, params = [], []
+    try:
+        for prec in ("highest", precision):
+            torch.set_float32_matmul_precision(prec)
+            alg = ppo_on_fixed_rollout(True, device, num_envs)
+            out = []
+            for _ in range(updates):
+                torch.manual_seed(2)
+                out.append(alg.update())
+            losses.append(out)
+            params.append(torch.cat([p.detach().flatten() for p in (*alg.actor.parameters(),
+                                                                    *alg.critic.parameters())]))
+    finally:
+        torch.set_float32_matmul_precision(kept)
+    rel = max(abs(b[k] - a[k]) / max(abs(a[k]), 1e-8) for a, b in zip(*losses) for k in a)
+    return {"precision": precision, "updates": updates, "num_envs": num_envs, "max_rel_loss_diff": rel,
+            "max_param_diff": float((params[1] - params[0]).abs().max())}
+
+
 GRAPH_PPO_CAPTURE_MODES = ("thread_local", "relaxed")
 """The capture modes :func:`probe_graph_ppo` tries (each checked against rsl-rl) when torch's default, "global",
 fails: a failure caused by another thread's CUDA call passes in "thread_local", one caused by an unsafe call that
@@ -476,6 +500,10 @@ def main(argv: list[str] | None = None) -> dict:
                    help="also time K trainings side by side (train.py processes) of the first task and world count, "
                         "for each K given, e.g. 1 2 3 4")
     p.add_argument("--concurrent_iterations", type=int, default=50, help="iterations of each concurrent training")
+    p.add_argument("--matmul_precision", nargs="+", default=["highest"], choices=("highest", "high", "medium"),
+                   help="float32 matmul precision(s) of the PPO loop and training rows (TrainCfg.matmul_precision; "
+                        "'high': TF32 on CUDA); with several, those rows are timed for each, and GraphPPO's losses "
+                        "at each are compared with float32's on one rollout")
     p.add_argument("--no_cuda_graph", action="store_true",
                    help="on CUDA, time the eager path only (neither graph; the default times both, eager beside)")
     p.add_argument("--device", default=None)
@@ -518,43 +546,52 @@ def main(argv: list[str] | None = None) -> dict:
         if not all(c.get("recorded") for c in checks.values()):
             args.capture_env_step = False  # the recording failed: time the eager step only
             print("recording env.step failed: the rows below time the eager step", flush=True)
-    if args.ppo_only_iterations > 0:
-        for n in args.num_envs:
-            ppo[n] = {"ppo_only_ms_per_iter": bench_ppo_only(n, device, args.ppo_only_iterations, args.cuda_graph_ppo,
-                                                         args.capture_mode)}
-            line = f"PPO loop alone, trivial env, {n} worlds: {ppo[n]['ppo_only_ms_per_iter']:.1f} ms per iteration"
-            if args.cuda_graph_ppo:
-                ppo[n]["ppo_only_stock_ms_per_iter"] = bench_ppo_only(n, device, args.ppo_only_iterations)
-                line += f" (CUDA graph; rsl-rl's own update: {ppo[n]['ppo_only_stock_ms_per_iter']:.1f})"
-            print(line, flush=True)
+    for prec in args.matmul_precision[1:] if args.cuda_graph_ppo else ():
+        checks[f"matmul_precision_{prec}"] = compare_matmul_precision(device, prec)
+        print(f"GraphPPO at matmul precision {prec!r} vs 'highest': {json.dumps(checks[f'matmul_precision_{prec}'])}",
+              flush=True)
+    for prec in args.matmul_precision:
+        torch.set_float32_matmul_precision(prec)
+        if args.ppo_only_iterations > 0:
+            for n in args.num_envs:
+                ppo[prec, n] = {"ppo_only_ms_per_iter": bench_ppo_only(n, device, args.ppo_only_iterations,
+                                                                       args.cuda_graph_ppo, args.capture_mode)}
+                line = (f"PPO loop alone, trivial env, {n} worlds, matmul precision {prec}: "
+                        f"{ppo[prec, n]['ppo_only_ms_per_iter']:.1f} ms per iteration")
+                if args.cuda_graph_ppo:
+                    ppo[prec, n]["ppo_only_stock_ms_per_iter"] = bench_ppo_only(n, device, args.ppo_only_iterations)
+                    line += f" (CUDA graph; rsl-rl's own update: {ppo[prec, n]['ppo_only_stock_ms_per_iter']:.1f})"
+                print(line, flush=True)
     rows = []
     print(f"{'task':<16}{'envs':>7}{'physics/s':>13}{'env/s':>13}{'env/phys':>10}{'train/s':>13}{'mem GB':>8}"
           f"{'compile s':>11}")
-    for task in args.tasks:
-        for n in args.num_envs:
-            r = bench_task(task, n, device, args.steps, args.train_iterations, args.cuda_graph_ppo,
-                           args.capture_env_step, args.capture_mode, tuple(args.sim))
-            r.update(ppo.get(n, {}), cuda_graph_ppo=args.cuda_graph_ppo, capture_env_step=args.capture_env_step,
-                     path=row_path(args.cuda_graph_ppo, args.capture_env_step))
-            rows.append(r)
-            train = f"{r['train_steps_per_s']:>13.0f}" if "train_steps_per_s" in r else f"{'-':>13}"
-            mem = f"{r['gpu_mem_gb']:>8.1f}" if r["gpu_mem_gb"] is not None else f"{'-':>8}"
-            print(f"{task:<16}{n:>7}{r['physics_steps_per_s']:>13.0f}{r['env_steps_per_s']:>13.0f}"
-                  f"{r['env_over_physics']:>10.2f}{train}{mem}{r['compile_s']:>11.1f}", flush=True)
-            if "env_captured_steps_per_s" in r:
-                print(f"  env.step replaying its recorded step: {r['env_captured_steps_per_s']:.0f} steps/s "
-                      f"({r['env_captured_over_physics']:.2f} of physics; recording + 10 steps {r['env_record_s']:.1f} s)",
-                      flush=True)
-            if "train_steps_per_s" in r:
-                print(f"  per iteration: collect {r['train_collect_s_per_iter']:.3f} s, PPO update "
-                      f"{r['train_update_s_per_iter']:.3f} s, adaptor {r['train_adaptor_s_per_iter']:.3f} s",
-                      flush=True)
-            if "train_stock_steps_per_s" in r:
-                print(f"  rsl-rl's own update on the same env: {r['train_stock_steps_per_s']:.0f} steps/s, PPO update "
-                      f"{r['train_stock_update_s_per_iter']:.3f} s per iteration", flush=True)
-            _write(args, card, rows, check, checks)
+    for prec, task, n in ((p_, t, n) for p_ in args.matmul_precision for t in args.tasks for n in args.num_envs):
+        torch.set_float32_matmul_precision(prec)
+        r = bench_task(task, n, device, args.steps, args.train_iterations, args.cuda_graph_ppo,
+                       args.capture_env_step, args.capture_mode, tuple(args.sim))
+        r.update(ppo.get((prec, n), {}), cuda_graph_ppo=args.cuda_graph_ppo,
+                 capture_env_step=args.capture_env_step, matmul_precision=prec,
+                 path=row_path(args.cuda_graph_ppo, args.capture_env_step))
+        rows.append(r)
+        train = f"{r['train_steps_per_s']:>13.0f}" if "train_steps_per_s" in r else f"{'-':>13}"
+        mem = f"{r['gpu_mem_gb']:>8.1f}" if r["gpu_mem_gb"] is not None else f"{'-':>8}"
+        print(f"{task:<16}{n:>7}{r['physics_steps_per_s']:>13.0f}{r['env_steps_per_s']:>13.0f}"
+              f"{r['env_over_physics']:>10.2f}{train}{mem}{r['compile_s']:>11.1f}", flush=True)
+        if "env_captured_steps_per_s" in r:
+            print(f"  env.step replaying its recorded step: {r['env_captured_steps_per_s']:.0f} steps/s "
+                  f"({r['env_captured_over_physics']:.2f} of physics; recording + 10 steps {r['env_record_s']:.1f} s)",
+                  flush=True)
+        if "train_steps_per_s" in r:
+            print(f"  per iteration: collect {r['train_collect_s_per_iter']:.3f} s, PPO update "
+                  f"{r['train_update_s_per_iter']:.3f} s, adaptor {r['train_adaptor_s_per_iter']:.3f} s",
+                  flush=True)
+        if "train_stock_steps_per_s" in r:
+            print(f"  rsl-rl's own update on the same env: {r['train_stock_steps_per_s']:.0f} steps/s, PPO update "
+                  f"{r['train_stock_update_s_per_iter']:.3f} s per iteration", flush=True)
+        _write(args, card, rows, check, checks)
     concurrent = []
-    flags = (("--no_cuda_graph",) if args.no_cuda_graph else ()) + tuple(f"--sim={x}" for x in args.sim)
+    flags = (("--no_cuda_graph",) if args.no_cuda_graph else ()) + tuple(f"--sim={x}" for x in args.sim) + (
+        "--matmul_precision", args.matmul_precision[0])
     for k in args.concurrent if args.tasks else ():
         concurrent.append(bench_concurrent(args.tasks[0], args.num_envs[0], device, args.concurrent_iterations, k,
                                            flags))
@@ -564,8 +601,8 @@ def main(argv: list[str] | None = None) -> dict:
         _write(args, card, rows, check, checks, concurrent)
     if not args.tasks:  # the PPO loop alone: one row per world count
         rows = [{"task": None, "num_envs": n, "device": device, **r, "cuda_graph_ppo": args.cuda_graph_ppo,
-                 "path": row_path(args.cuda_graph_ppo, args.capture_env_step)}
-                for n, r in ppo.items()]
+                 "matmul_precision": prec, "path": row_path(args.cuda_graph_ppo, args.capture_env_step)}
+                for (prec, n), r in ppo.items()]
     return _write(args, card, rows, check, checks, concurrent)
 
 

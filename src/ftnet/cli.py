@@ -131,9 +131,17 @@ def resolve_num_envs(num_envs: int | None, task: TaskCfg, device: str) -> int:
     return task.env.num_envs
 
 
-def setup_torch(device: str) -> None:
+MATMUL_PRECISIONS = ("highest", "high", "medium")
+"""``torch.set_float32_matmul_precision``'s settings (``TrainCfg.matmul_precision``)."""
+
+
+def setup_torch(device: str, matmul_precision: str = "highest") -> None:
+    """One thread on the CPU; float32 matmuls at ``matmul_precision`` ("high": TF32 on CUDA)."""
     if device == "cpu":
         torch.set_num_threads(1)  # measured ~9x faster than the default on 2 cores for these small networks
+    if matmul_precision not in MATMUL_PRECISIONS:
+        raise ValueError(f"matmul_precision must be one of {MATMUL_PRECISIONS}, got {matmul_precision!r}")
+    torch.set_float32_matmul_precision(matmul_precision)
 
 
 def experiment_dir(logdir: str, task: TaskCfg) -> Path:

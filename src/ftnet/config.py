@@ -321,6 +321,11 @@ class TrainCfg:
     cuda_graph_ppo: bool = False
     """PPO's mini-batch step recorded once as a CUDA graph and replayed (:class:`ftnet.ppo.GraphPPO`: rsl-rl's
     losses and adaptive learning rate, one launch per mini-batch); off: rsl-rl's own ``PPO.update``."""
+    matmul_precision: str = "highest"
+    """``torch.set_float32_matmul_precision`` for the run: "highest" (float32 matmuls, the runs committed so far)
+    or "high" (TF32 tensor cores on CUDA, 10-bit mantissa; no effect on the CPU). GraphPPO's mini-batch step is
+    bound by float32 arithmetic, not launches: 76.6 GFLOP per go1_ft mini-batch of 24,576 samples (counted with
+    ``torch.utils.flop_counter``; docs/benchmarks.md, where the time goes)."""
     cuda_graph_capture_mode: str = "global"
     """``capture_error_mode`` of GraphPPO's capture (``torch.cuda.graph``): "global" (torch's default: a CUDA call
     that is unsafe during capture invalidates it, from any thread), "thread_local" (only from the capturing thread)
