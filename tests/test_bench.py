@@ -119,3 +119,47 @@ def test_scene_sizes_of_a_standing_go1(flat_task):
     assert (c["max"], r["max"]) == (4, 16)
     assert (c["allocated_per_world"], r["allocated_per_world"]) == (16, 80)
     assert out["worlds_x_steps_with_buffer_overflow"] == 0
+
+
+def test_profile_summary_of_a_hand_made_trace():
+    """ftnet.profiling on a trace worked out by hand: one iteration 0-1000 us holding the update 500-800 us; a warp
+    kernel (physics) 0-100 and a torch kernel 200-250 in the collection, a GEMM 550-650 and a torch kernel 600-700
+    overlapping it in the update. Collection: 1000 - 300 = 700 us of wall time, 150 us busy; update: 300 us, busy
+    550-700 = 150 us (the overlap counted once), its kinds 100 + 100 us."""
+    from ftnet.profiling import kernel_kind, summarize_trace
+
+    def x(name, cat, ts, dur):
+        return {"ph": "X", "name": name, "cat": cat, "ts": ts, "dur": dur}
+
+    trace = {"traceEvents": [
+        x("ftnet/collect", "user_annotation", 0, 1000), x("ftnet/update", "user_annotation", 500, 300),
+        x("_collision_hfield_3f9a2c1_cuda_kernel_forward", "kernel", 0, 100),
+        x("void at::native::vectorized_elementwise_kernel<4, Foo>(int, Foo)", "kernel", 200, 50),
+        x("sm90_xmma_gemm_f32f32_f32f32_f32_nn_n_tilesize128x128x8", "kernel", 550, 100),
+        x("void at::native::reduce_kernel<512, 1>(Bar)", "kernel", 600, 100),
+        {"ph": "i", "name": "marker", "ts": 10},  # not a complete event: ignored
+    ]}
+    s = summarize_trace(trace, iterations=1)
+    c, u = s["phases"]["collect"], s["phases"]["update"]
+    assert c["wall_s"] == pytest.approx(700e-6) and c["busy_s"] == pytest.approx(150e-6)
+    assert c["idle_share"] == pytest.approx(1 - 150 / 700)
+    assert c["by_kind_s"] == pytest.approx({"physics": 100e-6, "torch": 50e-6})
+    assert u["wall_s"] == pytest.approx(300e-6) and u["busy_s"] == pytest.approx(150e-6)
+    assert u["by_kind_s"] == pytest.approx({"matmul": 100e-6, "torch": 100e-6})
+    assert s["phases"]["adaptor"]["kernels_per_iteration"] == 0 and s["kernels"] == 4
+    assert s["top_physics_kernels"][0]["name"] == "_collision_hfield"
+    assert s["top_physics_kernels"][0]["share"] == pytest.approx(100 / 350)
+    assert kernel_kind("void at::native::vectorized_elementwise_kernel<4, Foo>(int)") == (
+        "torch", "void at::native::vectorized_elementwise_kernel")
+
+
+def test_profile_rows_on_the_cpu(tmp_path):
+    """--profile_iterations on the CPU: no kernel events there, the phases' wall times only (each above zero,
+    update and adaptor inside the iteration)."""
+    out = bench.main(["--tasks", "go1_ft", "--num_envs", "4", "--steps", "2", "--profile_iterations", "1",
+                      "--device", "cpu", "--json", str(tmp_path / "b.json")])
+    p = out["rows"][0]["profile"]
+    assert p["kernels"] == 0 and p["phases"]["update"]["busy_s"] is None
+    walls = {k: v["wall_s"] for k, v in p["phases"].items()}
+    assert all(w > 0 for w in walls.values())
+    assert sum(walls.values()) == pytest.approx(p["iteration_wall_s"], rel=1e-6)

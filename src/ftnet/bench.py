@@ -259,14 +259,20 @@ def _timed(fn, spent: dict, key: str, device: str):
     return timed
 
 
-def _bench_training(env, task, task_name: str, device: str, iterations: int, cuda_graph_ppo: bool,
-                    capture_mode: str = "global") -> dict:
-    """``iterations`` timed FTNetRunner iterations on ``env`` (after one warm-up) and where their time goes."""
+def _training_runner(env, task, task_name: str, device: str, cuda_graph_ppo: bool, capture_mode: str = "global"):
+    """The bench's FTNetRunner on ``env``, after one warm-up iteration (and, with cuda_graph_ppo, the capture)."""
     from ftnet.runner import FTNetRunner
 
     train = dataclasses.replace(task.train, cuda_graph_ppo=cuda_graph_ppo, cuda_graph_capture_mode=capture_mode)
     runner = FTNetRunner(env, train.to_rsl_rl(), log_dir=None, device=device, task_name=task_name)
-    runner.learn(1)  # warm-up (and, with cuda_graph_ppo, the graph's capture)
+    runner.learn(1)
+    return runner
+
+
+def _bench_training(env, task, task_name: str, device: str, iterations: int, cuda_graph_ppo: bool,
+                    capture_mode: str = "global") -> dict:
+    """``iterations`` timed FTNetRunner iterations on ``env`` (after one warm-up) and where their time goes."""
+    runner = _training_runner(env, task, task_name, device, cuda_graph_ppo, capture_mode)
     spent = {"update": 0.0, "adaptor": 0.0}
     for name, key in (("update", "update"), ("update_adaptor", "adaptor")):
         if hasattr(runner.alg, name):  # time it between two synchronisations (one pair per iteration)
@@ -379,7 +385,7 @@ def compare_graph_rng(device: str, replays: int = 3) -> dict:
 
 def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_iterations: int,
                cuda_graph_ppo: bool = False, capture_env_step: bool = False, capture_mode: str = "global",
-               sim: tuple[str, ...] = ()) -> dict:
+               sim: tuple[str, ...] = (), profile_iterations: int = 0) -> dict:
     from ftnet.cli import field_overrides
     from ftnet.env import Go1Env
     from ftnet.registry import load_task
@@ -430,6 +436,12 @@ def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_ite
             row.update({k.replace("train_", "train_stock_", 1): v for k, v in stock.items()})
         row.update(_bench_training(env, task, task_name, device, train_iterations, cuda_graph_ppo, capture_mode))
         row["train_over_physics"] = row["train_steps_per_s"] / row["physics_steps_per_s"]
+    if profile_iterations > 0:  # the same runner's path under the profiler (ftnet.profiling)
+        from ftnet.profiling import profile_runner
+
+        runner = _training_runner(env, task, task_name, device, cuda_graph_ppo, capture_mode)
+        row["profile"] = profile_runner(runner, device, profile_iterations)
+        del runner
     row["gpu_mem_gb"] = _gpu_mem_gb(device)
     del env
     gc.collect()
@@ -496,6 +508,10 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--sim", action="append", default=[], metavar="FIELD=VALUE",
                    help="set a SimCfg field of every task (repeatable), e.g. --sim nconmax=16 --sim njmax=64 "
                         "(sizes from scripts/scene_sizes.py)")
+    p.add_argument("--profile_iterations", type=int, default=0, metavar="N",
+                   help="also run N training iterations under torch.profiler and write, per row, where the GPU time "
+                        "goes (ftnet.profiling: per phase busy / idle, physics / matmul / torch kernels, the top "
+                        "kernels); 0: skip")
     p.add_argument("--concurrent", nargs="*", type=int, default=[], metavar="K",
                    help="also time K trainings side by side (train.py processes) of the first task and world count, "
                         "for each K given, e.g. 1 2 3 4")
@@ -568,7 +584,7 @@ def main(argv: list[str] | None = None) -> dict:
     for prec, task, n in ((p_, t, n) for p_ in args.matmul_precision for t in args.tasks for n in args.num_envs):
         torch.set_float32_matmul_precision(prec)
         r = bench_task(task, n, device, args.steps, args.train_iterations, args.cuda_graph_ppo,
-                       args.capture_env_step, args.capture_mode, tuple(args.sim))
+                       args.capture_env_step, args.capture_mode, tuple(args.sim), args.profile_iterations)
         r.update(ppo.get((prec, n), {}), cuda_graph_ppo=args.cuda_graph_ppo,
                  capture_env_step=args.capture_env_step, matmul_precision=prec,
                  path=row_path(args.cuda_graph_ppo, args.capture_env_step))
@@ -588,6 +604,11 @@ def main(argv: list[str] | None = None) -> dict:
         if "train_stock_steps_per_s" in r:
             print(f"  rsl-rl's own update on the same env: {r['train_stock_steps_per_s']:.0f} steps/s, PPO update "
                   f"{r['train_stock_update_s_per_iter']:.3f} s per iteration", flush=True)
+        if "profile" in r:
+            for phase, f in r["profile"]["phases"].items():
+                busy = f"busy {f['busy_s']:.4f} s, idle {f['idle_share']:.0%}, " if f["busy_s"] is not None else ""
+                print(f"  profile {phase}: {f['wall_s']:.4f} s per iteration, {busy}"
+                      f"{json.dumps({k: round(v, 4) for k, v in f['by_kind_s'].items()})}", flush=True)
         _write(args, card, rows, check, checks)
     concurrent = []
     flags = (("--no_cuda_graph",) if args.no_cuda_graph else ()) + tuple(f"--sim={x}" for x in args.sim) + (
