@@ -54,6 +54,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "the default on CUDA, asked for explicitly: a failed capture is an error, not a fallback")
     p.add_argument("--cuda_graph_capture_mode", default="global", choices=("global", "thread_local", "relaxed"),
                    help="capture_error_mode of that graph's capture (TrainCfg.cuda_graph_capture_mode)")
+    p.add_argument("--cuda_graph_rollout", action="store_true",
+                   help="record each iteration's whole collection as one graph and replay it (TrainCfg."
+                        "cuda_graph_rollout, ftnet.rollout; on the CPU its recorded stand-in)")
     p.add_argument("--matmul_precision", choices=cli.MATMUL_PRECISIONS, default=None,
                    help="float32 matmul precision (TrainCfg.matmul_precision; default: the task's, 'highest'); "
                         "'high' uses TF32 tensor cores on CUDA")
@@ -84,8 +87,8 @@ def graph_path(device: str, args: argparse.Namespace) -> tuple[bool, bool, bool]
     """(cuda_graph_ppo, capture_env_step, by_default): the graphs a training uses. On CUDA both, unless
     --no_cuda_graph; on the CPU only those asked for (their recorded / eager stand-ins)."""
     if args.no_cuda_graph:
-        if args.cuda_graph_ppo or args.capture_env_step:
-            cli.fail("--no_cuda_graph contradicts --cuda_graph_ppo / --capture_env_step")
+        if args.cuda_graph_ppo or args.capture_env_step or args.cuda_graph_rollout:
+            cli.fail("--no_cuda_graph contradicts --cuda_graph_ppo / --capture_env_step / --cuda_graph_rollout")
         return False, False, False
     explicit = args.cuda_graph_ppo or args.capture_env_step
     if device.startswith("cuda") and not explicit:
@@ -159,6 +162,8 @@ def main(argv: list[str] | None = None) -> Path:
     graph_ppo, capture_step, by_default = graph_path(device, args)
     if capture_step:
         env_cfg = dataclasses.replace(env_cfg, sim=dataclasses.replace(env_cfg.sim, capture_env_step=True))
+    if args.cuda_graph_rollout:
+        train_cfg = dataclasses.replace(train_cfg, cuda_graph_rollout=True)
     if args.max_iterations is not None:
         train_cfg = dataclasses.replace(train_cfg, max_iterations=args.max_iterations)
     if args.save_interval is not None:
@@ -204,7 +209,8 @@ def main(argv: list[str] | None = None) -> Path:
     runner = FTNetRunner(env, rsl_cfg, log_dir=str(log_dir) if is_main else None, device=device,
                          adaptor_iterations=after,
                          adaptor_faults=adaptor.faults if adaptor is not None else None,
-                         task_name=task.name, critic_warmup=args.critic_warmup)
+                         task_name=task.name, critic_warmup=args.critic_warmup,
+                         cuda_graph_rollout=train_cfg.cuda_graph_rollout)
     if resume_path is not None:
         try:
             runner.load(str(resume_path), map_location=device)
@@ -235,7 +241,7 @@ def main(argv: list[str] | None = None) -> Path:
             runner.learn(num_learning_iterations=train_cfg.max_iterations, init_at_random_ep_len=True)
             done_its = train_cfg.max_iterations + after
     except GraphCaptureError as e:
-        if not by_default or runner.current_learning_iteration > first_it:
+        if not by_default or args.cuda_graph_rollout or runner.current_learning_iteration > first_it:
             raise  # asked for explicitly, or after progress: the error says what to run
         restart_eager(argv, log_dir, e)
     except KeyboardInterrupt:  # Ctrl-C or `timeout -s INT`: keep what was learnt, resumable with --resume
@@ -265,6 +271,7 @@ def main(argv: list[str] | None = None) -> Path:
         "cuda_graph_ppo": graph_ppo,
         "capture_env_step": capture_step,
         "matmul_precision": train_cfg.matmul_precision,
+        "cuda_graph_rollout": train_cfg.cuda_graph_rollout,
         "env_steps": steps,
         "wall_time_s": t_end - t_start,
         "learn_time_s": t_end - t_learn,

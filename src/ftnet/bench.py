@@ -259,20 +259,40 @@ def _timed(fn, spent: dict, key: str, device: str):
     return timed
 
 
-def _training_runner(env, task, task_name: str, device: str, cuda_graph_ppo: bool, capture_mode: str = "global"):
-    """The bench's FTNetRunner on ``env``, after one warm-up iteration (and, with cuda_graph_ppo, the capture)."""
+def _training_runner(env, task, task_name: str, device: str, cuda_graph_ppo: bool, capture_mode: str = "global",
+                     cuda_graph_rollout: bool = False):
+    """The bench's FTNetRunner on ``env``, after its warm-up iterations (the graphs' recordings: one, two with the
+    recorded rollout, which collects the first iteration eagerly)."""
     from ftnet.runner import FTNetRunner
 
     train = dataclasses.replace(task.train, cuda_graph_ppo=cuda_graph_ppo, cuda_graph_capture_mode=capture_mode)
-    runner = FTNetRunner(env, train.to_rsl_rl(), log_dir=None, device=device, task_name=task_name)
-    runner.learn(1)
+    runner = FTNetRunner(env, train.to_rsl_rl(), log_dir=None, device=device, task_name=task_name,
+                         cuda_graph_rollout=cuda_graph_rollout)
+    runner.learn(2 if cuda_graph_rollout else 1)
     return runner
 
 
+def compare_rollout(task_name: str, device: str, num_envs: int = 1024) -> dict:
+    """:func:`ftnet.rollout.compare_recorded_rollout` on a fresh env of the task (the default path's runner after
+    one iteration): per step, the worlds in which the recorded rollout differs from the eager one, beside a second
+    eager rollout."""
+    from ftnet.env import Go1Env
+    from ftnet.registry import load_task
+    from ftnet.rollout import compare_recorded_rollout
+
+    task = load_task(task_name)
+    env = Go1Env(dataclasses.replace(task.env, num_envs=num_envs), device)
+    runner = _training_runner(env, task, task_name, device, cuda_graph_ppo=True)
+    try:
+        return {"task": task_name, **compare_recorded_rollout(runner)}
+    except RuntimeError as e:
+        return {"task": task_name, "recorded": False, "error": failure_text(e)}
+
+
 def _bench_training(env, task, task_name: str, device: str, iterations: int, cuda_graph_ppo: bool,
-                    capture_mode: str = "global") -> dict:
-    """``iterations`` timed FTNetRunner iterations on ``env`` (after one warm-up) and where their time goes."""
-    runner = _training_runner(env, task, task_name, device, cuda_graph_ppo, capture_mode)
+                    capture_mode: str = "global", cuda_graph_rollout: bool = False) -> dict:
+    """``iterations`` timed FTNetRunner iterations on ``env`` (after the warm-up) and where their time goes."""
+    runner = _training_runner(env, task, task_name, device, cuda_graph_ppo, capture_mode, cuda_graph_rollout)
     spent = {"update": 0.0, "adaptor": 0.0}
     for name, key in (("update", "update"), ("update_adaptor", "adaptor")):
         if hasattr(runner.alg, name):  # time it between two synchronisations (one pair per iteration)
@@ -385,7 +405,7 @@ def compare_graph_rng(device: str, replays: int = 3) -> dict:
 
 def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_iterations: int,
                cuda_graph_ppo: bool = False, capture_env_step: bool = False, capture_mode: str = "global",
-               sim: tuple[str, ...] = (), profile_iterations: int = 0) -> dict:
+               sim: tuple[str, ...] = (), profile_iterations: int = 0, cuda_graph_rollout: bool = False) -> dict:
     from ftnet.cli import field_overrides
     from ftnet.env import Go1Env
     from ftnet.registry import load_task
@@ -436,6 +456,10 @@ def bench_task(task_name: str, num_envs: int, device: str, steps: int, train_ite
             row.update({k.replace("train_", "train_stock_", 1): v for k, v in stock.items()})
         row.update(_bench_training(env, task, task_name, device, train_iterations, cuda_graph_ppo, capture_mode))
         row["train_over_physics"] = row["train_steps_per_s"] / row["physics_steps_per_s"]
+        if cuda_graph_rollout:  # the same, each iteration's collection one recorded graph (ftnet.rollout)
+            rec = _bench_training(env, task, task_name, device, train_iterations, cuda_graph_ppo, capture_mode, True)
+            row.update({k.replace("train_", "train_rollout_", 1): v for k, v in rec.items()})
+            row["train_rollout_over_physics"] = row["train_rollout_steps_per_s"] / row["physics_steps_per_s"]
     if profile_iterations > 0:  # the same runner's path under the profiler (ftnet.profiling)
         from ftnet.profiling import profile_runner
 
@@ -508,6 +532,9 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--sim", action="append", default=[], metavar="FIELD=VALUE",
                    help="set a SimCfg field of every task (repeatable), e.g. --sim nconmax=16 --sim njmax=64 "
                         "(sizes from scripts/scene_sizes.py)")
+    p.add_argument("--cuda_graph_rollout", action="store_true",
+                   help="also time the training rows with each iteration's collection as one recorded graph "
+                        "(ftnet.rollout), after checking it against the eager rollout")
     p.add_argument("--profile_iterations", type=int, default=0, metavar="N",
                    help="also run N training iterations under torch.profiler and write, per row, where the GPU time "
                         "goes (ftnet.profiling: per phase busy / idle, physics / matmul / torch kernels, the top "
@@ -562,6 +589,15 @@ def main(argv: list[str] | None = None) -> dict:
         if not all(c.get("recorded") for c in checks.values()):
             args.capture_env_step = False  # the recording failed: time the eager step only
             print("recording env.step failed: the rows below time the eager step", flush=True)
+    if args.cuda_graph_rollout:
+        for task in args.tasks:
+            key = f"rollout_{task}"
+            checks[key] = _in_subprocess(f"compare_rollout({task!r}, {device!r})") \
+                if device.startswith("cuda") else compare_rollout(task, device, num_envs=4)
+            print(f"recorded rollout vs eager, {task}: {json.dumps(checks[key])}", flush=True)
+        if not all(checks[f"rollout_{t}"].get("recorded") for t in args.tasks):
+            args.cuda_graph_rollout = False
+            print("recording the rollout failed: no recorded-rollout rows", flush=True)
     for prec in args.matmul_precision[1:] if args.cuda_graph_ppo else ():
         checks[f"matmul_precision_{prec}"] = compare_matmul_precision(device, prec)
         print(f"GraphPPO at matmul precision {prec!r} vs 'highest': {json.dumps(checks[f'matmul_precision_{prec}'])}",
@@ -584,7 +620,8 @@ def main(argv: list[str] | None = None) -> dict:
     for prec, task, n in ((p_, t, n) for p_ in args.matmul_precision for t in args.tasks for n in args.num_envs):
         torch.set_float32_matmul_precision(prec)
         r = bench_task(task, n, device, args.steps, args.train_iterations, args.cuda_graph_ppo,
-                       args.capture_env_step, args.capture_mode, tuple(args.sim), args.profile_iterations)
+                       args.capture_env_step, args.capture_mode, tuple(args.sim), args.profile_iterations,
+                       args.cuda_graph_rollout)
         r.update(ppo.get((prec, n), {}), cuda_graph_ppo=args.cuda_graph_ppo,
                  capture_env_step=args.capture_env_step, matmul_precision=prec,
                  path=row_path(args.cuda_graph_ppo, args.capture_env_step))
@@ -604,6 +641,9 @@ def main(argv: list[str] | None = None) -> dict:
         if "train_stock_steps_per_s" in r:
             print(f"  rsl-rl's own update on the same env: {r['train_stock_steps_per_s']:.0f} steps/s, PPO update "
                   f"{r['train_stock_update_s_per_iter']:.3f} s per iteration", flush=True)
+        if "train_rollout_steps_per_s" in r:
+            print(f"  recorded rollout: {r['train_rollout_steps_per_s']:.0f} steps/s ({r['train_rollout_over_physics']:.2f}"
+                  f" of physics), collect {r['train_rollout_collect_s_per_iter']:.3f} s per iteration", flush=True)
         if "profile" in r:
             for phase, f in r["profile"]["phases"].items():
                 busy = f"busy {f['busy_s']:.4f} s, idle {f['idle_share']:.0%}, " if f["busy_s"] is not None else ""

@@ -321,6 +321,10 @@ class TrainCfg:
     cuda_graph_ppo: bool = False
     """PPO's mini-batch step recorded once as a CUDA graph and replayed (:class:`ftnet.ppo.GraphPPO`: rsl-rl's
     losses and adaptive learning rate, one launch per mini-batch); off: rsl-rl's own ``PPO.update``."""
+    cuda_graph_rollout: bool = False
+    """Each PPO iteration's collection (24 x act, env.step, storage writes, and the returns) recorded once and
+    replayed as one graph (:mod:`ftnet.rollout`): one launch per iteration; off: rsl-rl's loop. Not a default
+    until a card has measured it."""
     matmul_precision: str = "highest"
     """``torch.set_float32_matmul_precision`` for the run: "highest" (float32 matmuls, the runs committed so far)
     or "high" (TF32 tensor cores on CUDA, 10-bit mantissa; no effect on the CPU). GraphPPO's mini-batch step is

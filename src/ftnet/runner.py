@@ -244,7 +244,7 @@ class FTNetRunner(OnPolicyRunner):
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu",
                  adaptor_iterations: int = 0, task_name: str | None = None, adaptor_faults=None,
-                 critic_warmup: int = 0) -> None:
+                 critic_warmup: int = 0, cuda_graph_rollout: bool = False) -> None:
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
         self.logger = DeviceLogger(log_dir=log_dir, cfg=self.cfg, env_cfg=self.env.cfg, num_envs=self.env.num_envs,
                                    is_distributed=self.is_distributed, gpu_world_size=self.gpu_world_size,
@@ -255,6 +255,8 @@ class FTNetRunner(OnPolicyRunner):
         self.task_name = task_name
         self.critic_warmup = critic_warmup
         """PPO iterations, from the next one on, that train the critic alone (:meth:`learn`)."""
+        self.cuda_graph_rollout = cuda_graph_rollout
+        """Collect each PPO iteration's rollout as one recorded graph (:mod:`ftnet.rollout`)."""
         self.logger.git_status_repos = []
 
     # --- checkpoints ---------------------------------------------------------------------------------------------
@@ -321,7 +323,12 @@ class FTNetRunner(OnPolicyRunner):
         if rewards is not None and rewards.cfg.heuristic_ramp is not None:
             self.alg.update = self._ramping_update(self.alg.update, rewards)
         try:
-            super().learn(num_learning_iterations, init_at_random_ep_len)
+            if self.cuda_graph_rollout:
+                from ftnet import rollout
+
+                rollout.learn(self, num_learning_iterations, init_at_random_ep_len)
+            else:
+                super().learn(num_learning_iterations, init_at_random_ep_len)
         finally:
             self.alg.__dict__.pop("update", None)
         if self.is_ftnet and self.adaptor_iterations > 0:

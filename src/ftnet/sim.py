@@ -6,7 +6,10 @@ Rules this module keeps (see ``shared/notes/stack-notes.md``):
 * a captured graph keeps the buffers it saw, so state is only ever written *in place* through the torch views
   (``view.copy_(...)``), never by rebinding a warp array;
 * on CUDA, warp runs on its own stream; torch's current stream and warp's stream are ordered with GPU-side
-  events (``wait_stream``), never with a host synchronisation.
+  events (``wait_stream``), never with a host synchronisation;
+* inside a step that torch is recording (``ftnet.capture``: the recorded rollout), the physics is part of that
+  recording: on CUDA its kernels are launched on torch's capturing stream, warp told that the capture is external
+  (a CUDA graph cannot be launched while a stream captures); on the CPU the stand-in reruns it in place.
 """
 
 from __future__ import annotations
@@ -18,6 +21,8 @@ import torch
 import warp as wp
 
 import mujoco_warp as mjw
+
+from ftnet import capture
 
 wp.config.log_level = wp.LOG_WARNING
 
@@ -112,10 +117,30 @@ class Simulator:
         if self._graph is None and self.use_graph:
             self.compile()
         self.overflow.zero_()  # the flags then describe this policy step (mujoco_warp only ever sets bits)
+        if self._cuda and torch.cuda.is_current_stream_capturing():
+            self._substeps_into_torch_capture()
+        elif capture.recording():
+            capture.external(self._launch)
+        else:
+            self._launch()
+
+    def _launch(self) -> None:
         if self._graph is not None:
             self._run(lambda: wp.capture_launch(self._graph))
         else:
             self._run(self._substeps)
+
+    def _substeps_into_torch_capture(self) -> None:
+        """The substeps' kernels into the CUDA graph torch is capturing on its current stream (warp's own graph
+        cannot be launched into a capture): warp joins the capture as an external one (for its conditional loops
+        and graph-owned temporaries) in torch's default capture mode, "global"."""
+        stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
+        with wp.ScopedDevice(self.wp_device), wp.ScopedStream(stream, sync_enter=False):
+            wp.capture_begin(stream=stream, external=True, capture_mode=wp.CaptureMode.GLOBAL)
+            try:
+                self._substeps()
+            finally:
+                wp.capture_end(stream=stream)
 
     def _run(self, fn) -> None:
         if self._cuda:
