@@ -69,6 +69,26 @@ def test_train_flags_take_only_what_passed_and_paid():
     assert mod.train_flags({"rows": []}) == []
 
 
+def test_rollout_and_precision_rows_keep_the_bench_schema(tmp_path):
+    """--cuda_graph_rollout and --matmul_precision highest high on the CPU: the recorded rollout's check (0
+    differing worlds at every step, as the control), TF32's check (no difference on the CPU), one row per
+    precision with the recorded rollout's figures beside the others, and scripts/train_flags.py still reads the
+    JSON (the new checks sit beside captured_step_vs_eager, not in it)."""
+    from conftest import load_script
+
+    out = bench.main(["--tasks", "go1_flat", "--num_envs", "4", "--steps", "2", "--train_iterations", "1",
+                      "--cuda_graph_ppo", "--capture_env_step", "--cuda_graph_rollout", "--matmul_precision", "highest",
+                      "high", "--device", "cpu", "--json", str(tmp_path / "b.json")])
+    rollout = out["recorded_rollout_vs_eager"]["go1_flat"]
+    assert rollout["recorded"] and rollout["worlds"] == rollout["control_worlds"] == [0] * 24
+    assert out["matmul_precision_vs_highest"]["high"]["max_rel_loss_diff"] == 0.0
+    assert [r["matmul_precision"] for r in out["rows"]] == ["highest", "high"]
+    assert all(r["train_rollout_steps_per_s"] > 0 for r in out["rows"])
+    assert set(out["captured_step_vs_eager"]) == {"go1_flat"}
+    # before the new checks had their own keys, train_flags raised KeyError on them
+    assert set(load_script("train_flags").train_flags(out)) <= {"--cuda_graph_ppo", "--capture_env_step"}
+
+
 def test_tf32_changes_nothing_on_the_cpu():
     """TF32 is a CUDA tensor-core format: on the CPU, GraphPPO at matmul precision "high" computes exactly what it
     computes at "highest" (the comparison a card's bench makes, where it measures the difference)."""

@@ -553,6 +553,7 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--json", default=None, help="write the results here")
     args = p.parse_args(argv)
     args.capture_mode = "global"  # GraphPPO's capture_error_mode: another only if the default fails and it passes
+    args.extra_checks = {}
     device = args.device or ("cuda:0" if torch.cuda.is_available() else "cpu")
     if device == "cpu":
         torch.set_num_threads(1)
@@ -590,18 +591,21 @@ def main(argv: list[str] | None = None) -> dict:
             args.capture_env_step = False  # the recording failed: time the eager step only
             print("recording env.step failed: the rows below time the eager step", flush=True)
     if args.cuda_graph_rollout:
+        rollout_checks = args.extra_checks.setdefault("recorded_rollout_vs_eager", {})
         for task in args.tasks:
-            key = f"rollout_{task}"
-            checks[key] = _in_subprocess(f"compare_rollout({task!r}, {device!r})") \
+            rollout_checks[task] = _in_subprocess(f"compare_rollout({task!r}, {device!r})") \
                 if device.startswith("cuda") else compare_rollout(task, device, num_envs=4)
-            print(f"recorded rollout vs eager, {task}: {json.dumps(checks[key])}", flush=True)
-        if not all(checks[f"rollout_{t}"].get("recorded") for t in args.tasks):
+            print(f"recorded rollout vs eager, {task}: {json.dumps(rollout_checks[task])}", flush=True)
+        if not all(c.get("recorded") for c in rollout_checks.values()):
             args.cuda_graph_rollout = False
             print("recording the rollout failed: no recorded-rollout rows", flush=True)
     for prec in args.matmul_precision[1:] if args.cuda_graph_ppo else ():
-        checks[f"matmul_precision_{prec}"] = compare_matmul_precision(device, prec)
-        print(f"GraphPPO at matmul precision {prec!r} vs 'highest': {json.dumps(checks[f'matmul_precision_{prec}'])}",
+        precision_checks = args.extra_checks.setdefault("matmul_precision_vs_highest", {})
+        precision_checks[prec] = compare_matmul_precision(device, prec,
+                                                          num_envs=4096 if device.startswith("cuda") else 16)
+        print(f"GraphPPO at matmul precision {prec!r} vs 'highest': {json.dumps(precision_checks[prec])}",
               flush=True)
+    kept_precision = torch.get_float32_matmul_precision()
     for prec in args.matmul_precision:
         torch.set_float32_matmul_precision(prec)
         if args.ppo_only_iterations > 0:
@@ -650,6 +654,7 @@ def main(argv: list[str] | None = None) -> dict:
                 print(f"  profile {phase}: {f['wall_s']:.4f} s per iteration, {busy}"
                       f"{json.dumps({k: round(v, 4) for k, v in f['by_kind_s'].items()})}", flush=True)
         _write(args, card, rows, check, checks)
+    torch.set_float32_matmul_precision(kept_precision)
     concurrent = []
     flags = (("--no_cuda_graph",) if args.no_cuda_graph else ()) + tuple(f"--sim={x}" for x in args.sim) + (
         "--matmul_precision", args.matmul_precision[0])
@@ -675,6 +680,7 @@ def _write(args, card: str, rows: list[dict], check: dict | None = None, checks:
         out["graph_ppo_vs_rsl_rl"] = check
     if checks:
         out["captured_step_vs_eager"] = checks
+    out.update(getattr(args, "extra_checks", {}))  # the recorded rollout's and TF32's checks
     if concurrent:
         out["concurrent"] = concurrent
     write_json(args.json, out)
