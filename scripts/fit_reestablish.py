@@ -1,7 +1,7 @@
 """Fit the re-establish net E_phi^R (paper Fig. 5b; ftnet.analysis.ReestablishNet) of an FT-Net policy and save it
 beside the checkpoint, where the live viewer reads it to show what the adaptor believes about each motor.
 
-    python scripts/fit_reestablish.py --load_run pretrained/go1_ft_acdr [--worlds 144] [--steps 300]
+    python scripts/fit_reestablish.py --load_run pretrained/go1_ft_acdr [--worlds 576] [--steps 300]
 
 The policy walks as the viewer runs it (nominal robot, the task's ground, E_phi driving, 0.35 m/s), ``--worlds``
 robots for ``--steps`` policy steps, world w's motor w % 12 failing with Eq. 8's alpha at a random moment; at every
@@ -10,7 +10,13 @@ first 3/4 of the worlds: the mean by squared error with the failed motors weight
 standard deviation by the Gaussian likelihood (``ftnet.analysis.train_reestablish``). On the last quarter (held
 out, every motor failing in some of them) it reports the mean absolute error of the estimated alpha over all
 motors, over the failed motors after their onset and over the severe ones (alpha < s_thres), beside the error of
-always guessing the training mean. Writes ``DIR/reestablish.pt`` and prints a JSON line (``--json`` also).
+always guessing the training mean.
+
+Beside it, the leg readout (``ftnet.analysis.LegReadout``, a small MLP on e_phi) is fitted on the same worlds
+to name the failed leg: a step is labelled with the leg whose weakest motor is below ``LEG_ALPHA`` (0.5), "none"
+while every motor is healthy, and left out in between (a motor at 0.5-1 barely changes the gait). Held out:
+its accuracy on healthy steps and on failed steps from 1 s after the failure began, also per kind of joint. Writes ``DIR/reestablish.pt``
+(both nets) and prints a JSON line (``--json`` also).
 """
 
 from __future__ import annotations
@@ -25,7 +31,26 @@ sys.path[:0] = [str(ROOT / "src"), str(ROOT)]
 
 import torch  # noqa: E402
 
-from ftnet import cli  # noqa: E402
+from ftnet import cli, go1  # noqa: E402
+
+LEG_ALPHA = 0.5
+"""The leg readout's label: the leg whose weakest motor is below this has failed."""
+
+
+def leg_labels(alpha: torch.Tensor) -> torch.Tensor:
+    """Per step (..., 12 motor strengths of the nominal robot, healthy 1): 1-4 the leg (FR, FL, RR, RL) whose
+    weakest motor is below LEG_ALPHA, 0 while every motor is at 1 or above, -1 (left out) otherwise."""
+    weakest, joint = alpha.min(dim=-1)
+    return torch.where(weakest < LEG_ALPHA, 1 + joint // 3, torch.where(weakest >= 1.0, 0, -1))
+
+
+def steps_failed(labels: torch.Tensor) -> torch.Tensor:
+    """(worlds, steps): how many consecutive steps each world's failure has lasted (0 where none)."""
+    out = torch.zeros_like(labels)
+    for k in range(labels.shape[1]):
+        failed = labels[:, k] > 0
+        out[:, k] = torch.where(failed, (out[:, k - 1] if k else 0) + 1, 0)
+    return out
 
 
 def rollouts(task, ckpt, worlds: int, steps: int, seed: int, cmd=(0.35, 0.0, 0.0)) -> tuple[torch.Tensor, torch.Tensor]:
@@ -58,12 +83,12 @@ def rollouts(task, ckpt, worlds: int, steps: int, seed: int, cmd=(0.35, 0.0, 0.0
 
 
 def main(argv: list[str] | None = None) -> dict:
-    from ftnet.analysis import train_reestablish
+    from ftnet.analysis import train_leg_readout, train_reestablish
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--load_run", required=True)
     p.add_argument("--checkpoint", type=int, default=-1)
-    p.add_argument("--worlds", type=int, default=144)
+    p.add_argument("--worlds", type=int, default=576)
     p.add_argument("--steps", type=int, default=300)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--epochs", type=int, default=1500)
@@ -83,6 +108,13 @@ def main(argv: list[str] | None = None) -> dict:
     split = 3 * args.worlds // 4
     net = train_reestablish(lat[:split], mu[:split], epochs=args.epochs, seed=args.seed,
                             failed_weight=args.failed_weight)
+    labels = leg_labels(mu[..., :12])
+    legs = train_leg_readout(lat[:split], labels[:split], seed=args.seed)
+    with torch.no_grad():
+        named = legs(lat[split:].float()).argmax(dim=-1)
+    held, lasted = labels[split:], steps_failed(labels[split:])
+    late = (held > 0) & (lasted >= round(1.0 / task.env.policy_dt))
+    weakest_joint = mu[split:, :, :12].argmin(dim=-1)
     with torch.no_grad():
         est = net(lat[split:].float())[0].detach()
     alpha, true = est[..., :12].clamp(0.0, 1.0), mu[split:, :, :12]  # as the viewer shows it: alpha is in [0, 1]
@@ -97,10 +129,17 @@ def main(argv: list[str] | None = None) -> dict:
            "failed_alpha_mae_mean_guess": float((guess - true).abs()[failed].mean()) if failed.any() else None,
            "failed_steps": int(failed.sum()),
            "severe_alpha_mae": float((alpha - true).abs()[severe].mean()) if severe.any() else None,
-           "severe_alpha_mae_mean_guess": float((guess - true).abs()[severe].mean()) if severe.any() else None}
+           "severe_alpha_mae_mean_guess": float((guess - true).abs()[severe].mean()) if severe.any() else None,
+           "leg_alpha": LEG_ALPHA,
+           "leg_accuracy_healthy": float((named == held)[held == 0].float().mean()) if (held == 0).any() else None,
+           "leg_accuracy_failed_after_1s": float((named == held)[late].float().mean()) if late.any() else None,
+           "leg_failed_steps_after_1s": int(late.sum()),
+           "leg_accuracy_failed_after_1s_by_joint": {
+               kind: float((named == held)[late & (weakest_joint % 3 == i)].float().mean())
+               if (late & (weakest_joint % 3 == i)).any() else None for i, kind in enumerate(go1.JOINT_TYPES)}}
     path = Path(args.out) if args.out else Path(ckpt).parent / "reestablish.pt"
-    torch.save({"state_dict": net.state_dict(), "latent_dim": lat.shape[-1], "out_dim": mu.shape[-1], "fit": out},
-               path)
+    torch.save({"state_dict": net.state_dict(), "latent_dim": lat.shape[-1], "out_dim": mu.shape[-1],
+                "leg_readout": legs.state_dict(), "fit": out}, path)
     print(f"[ftnet] E_phi^R written to {path}")
     print(out)
     cli.write_json(args.json, out)

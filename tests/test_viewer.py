@@ -104,6 +104,24 @@ def test_the_estimator_reads_the_adaptor(session):
     s.step()
     r = s.readouts()
     assert s.estimator is not None and len(r["alpha_estimate"]) == 12 and all(v > 0 for v in r["alpha_estimate_std"])
+    legs = r["leg_estimate"]  # the leg readout committed beside it
+    assert legs["leg"] in ("none", "FR", "FL", "RR", "RL") and legs["p"] == max(legs["probabilities"].values())
+    assert sum(legs["probabilities"].values()) == pytest.approx(1.0, abs=1e-5)
+
+
+def test_leg_readout_labels_by_hand():
+    """The leg readout's labels: every motor at 1 or above -> none (0); a motor below 0.5 -> its leg (FR_calf,
+    joint 2 -> FR = 1; RL_hip, joint 9 -> RL = 4); the weakest at 0.7 -> left out (-1). A failure's length counts
+    consecutive failed steps and starts again after a healthy one."""
+    from conftest import load_script
+
+    fit = load_script("fit_reestablish")
+    healthy = torch.ones(12)
+    fr_calf, rl_hip, mild = healthy.clone(), healthy.clone(), healthy.clone()
+    fr_calf[2], rl_hip[9], mild[4] = 0.3, 0.05, 0.7
+    over = healthy * 1.05  # the other motors of Eq. 8 are U[0.9, 1.1]; in the viewer's nominal robot they are 1
+    assert fit.leg_labels(torch.stack([healthy, fr_calf, rl_hip, mild, over])).tolist() == [0, 1, 4, -1, 0]
+    assert fit.steps_failed(torch.tensor([[0, 1, 1, 0, 2, -1]])).tolist() == [[0, 1, 2, 0, 1, 0]]
 
 
 def test_the_loop_runs_at_real_time(session):

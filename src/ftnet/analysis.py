@@ -213,6 +213,44 @@ def train_reestablish(latents: torch.Tensor, mu: torch.Tensor, epochs: int = 300
     return net
 
 
+class LegReadout(nn.Module):
+    """Which leg E_phi's latent says has failed: e_phi -> softmax over (none, FR, FL, RR, RL), the viewer's reading
+    of Fig. 4's clusters. An MLP like E_phi^R's (``scripts/fit_reestablish.py`` fits it; its held-out accuracy per
+    policy is in docs/viewer.md). On go1_ft_acdr's rollouts of 144 worlds x 300 steps it named healthy steps right
+    91 % of the time and failed legs from 1 s on 69 %, where a linear probe reached 73 % and 72 %."""
+
+    def __init__(self, latent_dim: int = 8) -> None:
+        super().__init__()
+        self.net = nn.Sequential(nn.Linear(latent_dim, 64), nn.ELU(), nn.Linear(64, 64), nn.ELU(),
+                                 nn.Linear(64, 1 + len(go1.LEGS)))
+
+    def logits(self, e: torch.Tensor) -> torch.Tensor:
+        return self.net(e)
+
+    def forward(self, e: torch.Tensor) -> torch.Tensor:
+        return self.net(e).softmax(dim=-1)
+
+
+def train_leg_readout(latents: torch.Tensor, labels: torch.Tensor, epochs: int = 1500, seed: int = 0) -> LegReadout:
+    """Fit :class:`LegReadout` on ``latents`` (..., D) and ``labels`` (...,: 0 none, 1-4 FR, FL, RR, RL; -1 left
+    out) by cross-entropy with each class weighted by the inverse of its count (healthy steps outnumber a leg's
+    failed ones many times), full batch, Adam."""
+    torch.manual_seed(seed)
+    keep = labels.reshape(-1) >= 0
+    x, y = latents.reshape(-1, latents.shape[-1])[keep].float(), labels.reshape(-1)[keep].long()
+    counts = torch.bincount(y, minlength=1 + len(go1.LEGS)).float()
+    weight = torch.where(counts > 0, counts.sum() / counts.clamp(min=1.0), 0.0)
+    net = LegReadout(x.shape[-1])
+    opt = torch.optim.Adam(net.parameters(), lr=3e-3)
+    loss_fn = nn.CrossEntropyLoss(weight=weight / weight.sum())
+    for _ in range(epochs):
+        loss = loss_fn(net.logits(x), y)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return net
+
+
 def integrated_gradients(adaptor: nn.Module, history: torch.Tensor, steps: int = 32) -> torch.Tensor:
     """Attribution (B, N) of ||e_phi|| summed over its 8 outputs' attributions, per history slot, against a zeros
     baseline: IG_i = x_i * mean_k d f(k/steps x) / d x_i, summed over the 49 observation entries of each slot."""

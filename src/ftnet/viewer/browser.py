@@ -93,6 +93,14 @@ def gait_image(gait: np.ndarray, width: int = 400, row: int = 18) -> np.ndarray:
     return img
 
 
+def _leg_line(legs: dict | None) -> str:
+    """The status line of the leg readout: what E_phi's latent says has failed."""
+    if legs is None:
+        return ""
+    said = "no failed leg" if legs["leg"] == "none" else f"{legs['leg']} leg failed"
+    return f"  \n**E_phi reads** {said} ({legs['p']:.0%})"
+
+
 class BrowserViewer:
     """The viser server, scene and panel of one session."""
 
@@ -282,7 +290,7 @@ class BrowserViewer:
             f"**command** v_x {cmd[0]:+.2f}, v_y {cmd[1]:+.2f} m/s, yaw {cmd[2]:+.2f} rad/s  \n"
             f"**actual** v_x {vel[0]:+.2f}, v_y {vel[1]:+.2f} m/s, yaw {vel[2]:+.2f} rad/s  \n"
             f"**feet** " + " ".join(f"{leg}{'●' if c else '○'}" for leg, c in zip(go1.LEGS, r["contacts"]))
-            + f"  \n**faults** {faults}")
+            + f"  \n**faults** {faults}" + _leg_line(r.get("leg_estimate")))
         self.gait.image = gait_image(r["gait"])
         est, std = r["alpha_estimate"], r["alpha_estimate_std"]
         head = "| joint | alpha | E_phi^R | torque / limit |\n|---|---|---|---|\n"

@@ -26,6 +26,8 @@ from ftnet.evaluation import EvalCfg, make_eval_env, start_trials
 from ftnet.faults import FaultSpec, fault_label
 
 GAIT_WINDOW_S = 4.0
+LEG_CLASSES = ("none", *go1.LEGS)
+"""The leg readout's answers: no failed leg, or the leg E_phi's latent names."""
 """Seconds of foot contacts kept for the gait strip."""
 
 
@@ -43,8 +45,9 @@ class LiveSession:
         self.actor = self.runner.alg.get_policy()
         self.is_ftnet = self.runner.is_ftnet
         self.latent = latent if self.is_ftnet else None
-        self.estimator = load_estimator(estimator_path or default_estimator_path(self.checkpoint), device) \
-            if self.is_ftnet else None
+        path = estimator_path or default_estimator_path(self.checkpoint)
+        self.estimator = load_estimator(path, device) if self.is_ftnet else None
+        self.leg_readout = load_leg_readout(path, device) if self.is_ftnet else None
         self.lock = threading.RLock()
         self.dt = self.env.dt
         self.faults: dict[int, FaultSpec] = {}  # drive faults set live, by joint
@@ -54,6 +57,7 @@ class LiveSession:
         self.falls = 0
         self.paused, self.realtime = False, True
         self._estimate: tuple[np.ndarray, np.ndarray] | None = None
+        self._legs: np.ndarray | None = None
         self.reset()
 
     # ----------------------------------------------------------------------------------------------------------
@@ -68,7 +72,7 @@ class LiveSession:
             self.obs = self.env.get_observations()
             self.t = 0.0
             self.gait.clear()
-            self._estimate = None
+            self._estimate = self._legs = None
 
     def set_command(self, vx: float, vy: float, wz: float) -> None:
         """The velocity command (m/s, m/s, rad/s); the policy reads it from the next step's observation."""
@@ -125,9 +129,13 @@ class LiveSession:
     def step(self) -> None:
         """One policy step (dt = 20 ms of robot time)."""
         with self.lock, torch.inference_mode():
-            if self.estimator is not None:
-                mean, std = self.estimator(self.actor.adaptor_latent(self.obs))
-                self._estimate = (mean[0, :12].cpu().numpy(), std[0, :12].cpu().numpy())
+            if self.estimator is not None or self.leg_readout is not None:
+                e_phi = self.actor.adaptor_latent(self.obs)
+                if self.estimator is not None:
+                    mean, std = self.estimator(e_phi)
+                    self._estimate = (mean[0, :12].cpu().numpy(), std[0, :12].cpu().numpy())
+                if self.leg_readout is not None:
+                    self._legs = self.leg_readout(e_phi)[0].cpu().numpy()
             self.obs, _, dones, extras = self.env.step(self.policy(self.obs))
             self.t += self.dt
             self.gait.append(self.env.foot_contact[0].cpu().numpy().copy())
@@ -154,6 +162,9 @@ class LiveSession:
                 "alpha": env.motor_strength[0].cpu().numpy().tolist(),
                 "alpha_estimate": None if self._estimate is None else self._estimate[0].tolist(),
                 "alpha_estimate_std": None if self._estimate is None else self._estimate[1].tolist(),
+                "leg_estimate": None if self._legs is None else {
+                    "leg": LEG_CLASSES[int(self._legs.argmax())], "p": float(self._legs.max()),
+                    "probabilities": dict(zip(LEG_CLASSES, self._legs.tolist()))},
                 "faults": [fault_label(s) for s in (*self.faults.values(), *self.encoder_faults.values())],
                 "falls": self.falls, "latent": self.latent, "height": float(env.base_height[0]),
             }
@@ -232,6 +243,21 @@ def load_estimator(path: Path, device: str):
     saved = torch.load(path, map_location=device, weights_only=True)
     net = ReestablishNet(saved["latent_dim"], saved["out_dim"]).to(device)
     net.load_state_dict(saved["state_dict"])
+    return net.eval()
+
+
+def load_leg_readout(path: Path, device: str):
+    """The leg readout (:class:`ftnet.analysis.LegReadout`) saved beside E_phi^R, or None."""
+    from ftnet.analysis import LegReadout
+
+    path = Path(path)
+    if not path.is_file():
+        return None
+    saved = torch.load(path, map_location=device, weights_only=True)
+    if "leg_readout" not in saved:
+        return None
+    net = LegReadout(saved["latent_dim"]).to(device)
+    net.load_state_dict(saved["leg_readout"])
     return net.eval()
 
 
