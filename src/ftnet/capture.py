@@ -139,29 +139,14 @@ _CPU_RECORDINGS: list["_Recorder"] = []
 """The CPU recordings in progress (:meth:`StepGraph.record`), innermost last."""
 
 
-def recording() -> bool:
-    """Whether a step is being recorded right now: a CUDA graph capture on this thread's current stream, or the
-    CPU stand-in's recording."""
-    return bool(_CPU_RECORDINGS) or (torch.cuda.is_available() and torch.cuda.is_current_stream_capturing())
-
-
 def external(fn: Callable[[], None]) -> None:
     """Run ``fn``, work that is not torch's (warp's physics kernels), as part of the step being recorded on the CPU:
-    the stand-in replays it in its place among the aten ops. (A CUDA graph captures such kernels itself when they
-    are launched on the capturing stream: :meth:`ftnet.sim.Sim.step`.) Outside a CPU recording it just runs."""
+    the stand-in replays it in its place among the aten ops (an entry with no result to refill). A CUDA graph
+    captures such kernels itself when they are launched on the capturing stream (:meth:`ftnet.sim.Sim.step`).
+    Outside a CPU recording it just runs."""
     if _CPU_RECORDINGS:
-        _CPU_RECORDINGS[-1].ops.append((_External(fn), (), {}, None))
+        _CPU_RECORDINGS[-1].ops.append((fn, (), {}, None))
     fn()
-
-
-class _External:
-    """An entry of a CPU recording that reruns non-torch work (:func:`external`)."""
-
-    def __init__(self, fn: Callable[[], None]) -> None:
-        self.fn = fn
-
-    def __call__(self) -> None:
-        self.fn()
 
 
 class _Recorder(TorchDispatchMode):

@@ -76,25 +76,21 @@ class RecordedRollout:
         r = self.runner
         env, alg = r.env, r.alg
         self.obs = obs.clone()
-        objects = [*env.state_objects(), alg.storage, r.logger] if hasattr(env, "state_objects") else \
-            [env, alg.storage, r.logger]
-        generators = tuple(g for g in (getattr(env, "generator", None),) if g is not None)
-        if r.device == "cpu" or str(r.device).startswith("cpu"):
+        generators = (env.generator,)
+        if torch.device(r.device).type == "cpu":
             generators += (torch.default_generator,)  # the policy's noise; CUDA registers its default itself
-        graph = StepGraph(self._collect, PersistentState(objects), torch.device(r.device), generators=generators)
+        graph = StepGraph(self._collect, PersistentState(_state_objects(r)), torch.device(r.device),
+                          generators=generators)
         extras_before = list(getattr(r.logger, "ep_extras", []))
         step_before = alg.storage.step
-        own_step_graph = getattr(env, "capture_step", None)
-        if own_step_graph is not None:
-            env.capture_step = False  # its own recorded step cannot run inside this recording
+        own_step_graph, env.capture_step = env.capture_step, False  # its recorded step cannot run inside this one
         try:
             graph.record()
         except Exception as e:
             raise GraphCaptureError(f"recording the rollout failed ({failure_text(e)}); run without "
                                     "--cuda_graph_rollout") from e
         finally:
-            if own_step_graph is not None:
-                env.capture_step = own_step_graph
+            env.capture_step = own_step_graph
             if hasattr(r.logger, "ep_extras"):
                 r.logger.ep_extras[:] = extras_before  # the recording's own appends are not episodes
             alg.storage.step = step_before
@@ -117,13 +113,25 @@ class RecordedRollout:
         return self.obs
 
 
+def _state_objects(runner) -> list:
+    """What a recorded rollout keeps in fixed buffers: the env and its parts, the rollout storage, the logger."""
+    return [*runner.env.state_objects(), runner.alg.storage, runner.logger]
+
+
+def recorded_rollout(runner) -> RecordedRollout:
+    """``runner``'s recorded rollout, made on first use."""
+    if "_recorded_rollout" not in runner.__dict__:
+        runner._recorded_rollout = RecordedRollout(runner)
+    return runner._recorded_rollout
+
+
 def learn(runner, num_learning_iterations: int, init_at_random_ep_len: bool = False) -> None:
     """rsl-rl's ``OnPolicyRunner.learn`` loop (one GPU), its collection eager in the first iteration and then a
     :class:`RecordedRollout` replayed: the same logging, checkpoints and final save."""
     if init_at_random_ep_len:
         runner.env.episode_length_buf = torch.randint_like(runner.env.episode_length_buf,
                                                            high=int(runner.env.max_episode_length))
-    rollout = runner.__dict__.setdefault("_recorded_rollout", RecordedRollout(runner))
+    rollout = recorded_rollout(runner)
     obs = runner.env.get_observations().to(runner.device)
     runner.alg.train_mode()
     runner.logger.init_logging_writer()
@@ -174,9 +182,9 @@ def compare_recorded_rollout(runner, tol: float = 1e-3) -> dict:
     the GPU one physics step need not be bit-reproducible). ``runner`` must have collected once (its buffers
     exist). On the CPU both counts are 0 at every step."""
     alg, env = runner.alg, runner.env
-    rollout = runner.__dict__.setdefault("_recorded_rollout", RecordedRollout(runner))
-    state = PersistentState([*env.state_objects(), alg.storage, runner.logger])
-    gens = [g for g in (getattr(env, "generator", None), torch.default_generator) if g is not None]
+    rollout = recorded_rollout(runner)
+    state = PersistentState(_state_objects(runner))
+    gens = [env.generator, torch.default_generator]
     cuda = torch.device(runner.device).type == "cuda"
     with torch.inference_mode():
         obs0 = runner.env.get_observations().to(runner.device).clone()

@@ -119,10 +119,8 @@ class Simulator:
         self.overflow.zero_()  # the flags then describe this policy step (mujoco_warp only ever sets bits)
         if self._cuda and torch.cuda.is_current_stream_capturing():
             self._substeps_into_torch_capture()
-        elif capture.recording():
-            capture.external(self._launch)
         else:
-            self._launch()
+            capture.external(self._launch)  # a part of the CPU stand-in's recording, if one is in progress
 
     def _launch(self) -> None:
         if self._graph is not None:
