@@ -568,7 +568,7 @@ def main(argv: list[str] | None = None) -> dict:
     if args.cuda_graph_ppo:
         # in a fresh process: a failed capture would leave this one's default CUDA generator unusable
         check = _in_subprocess(f"compare_graph_ppo({device!r})") if device.startswith("cuda") else \
-            compare_graph_ppo(device)
+            compare_graph_ppo(device, num_envs=64)
         print(f"GraphPPO vs rsl-rl's PPO, 3 updates on one rollout: {json.dumps(check)}", flush=True)
         if device.startswith("cuda") and not check.get("captured"):
             check["probe"] = probe_graph_ppo(device)
@@ -584,7 +584,7 @@ def main(argv: list[str] | None = None) -> dict:
     if args.capture_env_step:
         for task in args.tasks:  # on CUDA in a fresh process, as for GraphPPO
             checks[task] = _in_subprocess(f"compare_captured_step({task!r}, {device!r})") \
-                if device.startswith("cuda") else compare_captured_step(task, device)
+                if device.startswith("cuda") else compare_captured_step(task, device, num_envs=16)
             print(f"recorded env step vs eager, {task}: {json.dumps(checks[task])}", flush=True)
             _write(args, card, [], check, checks)
         if not all(c.get("recorded") for c in checks.values()):
