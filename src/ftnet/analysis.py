@@ -215,9 +215,8 @@ def train_reestablish(latents: torch.Tensor, mu: torch.Tensor, epochs: int = 300
 
 class LegReadout(nn.Module):
     """Which leg E_phi's latent says has failed: e_phi -> softmax over (none, FR, FL, RR, RL), the viewer's reading
-    of Fig. 4's clusters. An MLP like E_phi^R's (``scripts/fit_reestablish.py`` fits it; its held-out accuracy per
-    policy is in docs/viewer.md). On go1_ft_acdr's rollouts of 144 worlds x 300 steps it named healthy steps right
-    91 % of the time and failed legs from 1 s on 69 %, where a linear probe reached 73 % and 72 %."""
+    of Fig. 4's clusters. An MLP like E_phi^R's: ``scripts/fit_reestablish.py`` fits it, and its held-out accuracy
+    per policy is in docs/viewer.md."""
 
     def __init__(self, latent_dim: int = 8) -> None:
         super().__init__()
