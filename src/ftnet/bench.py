@@ -46,7 +46,7 @@ os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
 
 import torch
 
-from ftnet.capture import failure_text
+from ftnet.capture import DIFF_TOL, failure_text  # DIFF_TOL: shared with the recorded rollout's check
 from ftnet.cli import card_name, write_json
 
 
@@ -141,6 +141,16 @@ def ppo_on_fixed_rollout(cuda_graph_ppo: bool, device: str, num_envs: int, num_s
     return alg
 
 
+def _parameters(alg) -> torch.Tensor:
+    """The actor's and the critic's parameters of a PPO, as one flat vector."""
+    return torch.cat([p.detach().flatten() for p in (*alg.actor.parameters(), *alg.critic.parameters())])
+
+
+def _max_rel_loss_diff(reference: dict, other: dict) -> float:
+    """The largest relative difference between two updates' losses (each loss against the reference's)."""
+    return max(abs(other[k] - reference[k]) / max(abs(reference[k]), 1e-8) for k in reference)
+
+
 def compare_graph_ppo(device: str, updates: int = 3, num_envs: int = 4096, capture_mode: str = "global") -> dict:
     """GraphPPO against rsl-rl's PPO on the same rollout of the trivial env, ``updates`` updates with the same
     permutations: the largest relative difference of the losses and the largest parameter difference (a check that
@@ -156,8 +166,8 @@ def compare_graph_ppo(device: str, updates: int = 3, num_envs: int = 4096, captu
                 losses.append(alg.update())
             except RuntimeError as e:
                 return {"capture_mode": capture_mode, "captured": False, "error": failure_text(e)}
-        rel = max(rel, *(abs(losses[1][k] - losses[0][k]) / max(abs(losses[0][k]), 1e-8) for k in losses[0]))
-    params = [torch.cat([p.detach().flatten() for p in (*a.actor.parameters(), *a.critic.parameters())]) for a in algs]
+        rel = max(rel, _max_rel_loss_diff(*losses))
+    params = [_parameters(a) for a in algs]
     return {"max_rel_loss_diff": rel, "max_param_diff": float((params[1] - params[0]).abs().max()),
             "captured": bool(algs[1].use_cuda_graph and algs[1]._graph is not None), "capture_mode": capture_mode}
 
@@ -177,11 +187,10 @@ def compare_matmul_precision(device: str, precision: str = "high", updates: int 
                 torch.manual_seed(2)
                 out.append(alg.update())
             losses.append(out)
-            params.append(torch.cat([p.detach().flatten() for p in (*alg.actor.parameters(),
-                                                                    *alg.critic.parameters())]))
+            params.append(_parameters(alg))
     finally:
         torch.set_float32_matmul_precision(kept)
-    rel = max(abs(b[k] - a[k]) / max(abs(a[k]), 1e-8) for a, b in zip(*losses) for k in a)
+    rel = max(_max_rel_loss_diff(a, b) for a, b in zip(*losses))
     return {"precision": precision, "updates": updates, "num_envs": num_envs, "max_rel_loss_diff": rel,
             "max_param_diff": float((params[1] - params[0]).abs().max())}
 
@@ -307,11 +316,6 @@ def _bench_training(env, task, task_name: str, device: str, iterations: int, cud
             "train_collect_s_per_iter": (total - spent["update"]) / iterations,
             "train_update_s_per_iter": (spent["update"] - spent["adaptor"]) / iterations,
             "train_adaptor_s_per_iter": spent["adaptor"] / iterations}
-
-
-DIFF_TOL = 1e-3
-"""compare_captured_step: a world differs where an observation moves by more than this, or its reward by more than
-this fraction of the largest reward."""
 
 
 def compare_captured_step(task_name: str, device: str, num_envs: int = 1024, steps: int = 10) -> dict:

@@ -135,6 +135,11 @@ class PersistentState:
             setattr(obj, name, buf)
 
 
+DIFF_TOL = 1e-3
+"""The checks of a recording against the eager code on a card (``ftnet.bench.compare_captured_step``,
+``ftnet.rollout.compare_recorded_rollout``): a world differs where an observation moves by more than this, or its
+reward by more than this fraction of the largest reward."""
+
 _CPU_RECORDINGS: list["_Recorder"] = []
 """The CPU recordings in progress (:meth:`StepGraph.record`), innermost last."""
 

@@ -33,7 +33,7 @@ import time
 
 import torch
 
-from ftnet.capture import GraphCaptureError, PersistentState, StepGraph, failure_text
+from ftnet.capture import DIFF_TOL, GraphCaptureError, PersistentState, StepGraph, failure_text
 
 
 class RecordedRollout:
@@ -175,7 +175,7 @@ def collect_steps(runner, obs) -> tuple:
     return obs, logs
 
 
-def compare_recorded_rollout(runner, tol: float = 1e-3) -> dict:
+def compare_recorded_rollout(runner, tol: float = DIFF_TOL) -> dict:
     """The recorded rollout against the eager one from the same state (env, storage, logger and generators set
     back before each): per step, the number of worlds whose stored observation moves by more than ``tol`` or whose
     reward by more than ``tol`` of the largest, for the recording and for a second eager rollout (the control: on
