@@ -46,8 +46,7 @@ class LiveSession:
         self.is_ftnet = self.runner.is_ftnet
         self.latent = latent if self.is_ftnet else None
         path = estimator_path or default_estimator_path(self.checkpoint)
-        self.estimator = load_estimator(path, device) if self.is_ftnet else None
-        self.leg_readout = load_leg_readout(path, device) if self.is_ftnet else None
+        self.estimator, self.leg_readout = load_estimators(path, device) if self.is_ftnet else (None, None)
         self.lock = threading.RLock()
         self.dt = self.env.dt
         self.faults: dict[int, FaultSpec] = {}  # drive faults set live, by joint
@@ -233,32 +232,23 @@ def default_estimator_path(checkpoint: Path) -> Path:
     return Path(checkpoint).parent / "reestablish.pt"
 
 
-def load_estimator(path: Path, device: str):
-    """E_phi^R (:class:`ftnet.analysis.ReestablishNet`) saved by ``scripts/fit_reestablish.py``, or None."""
-    from ftnet.analysis import ReestablishNet
+def load_estimators(path: Path, device: str):
+    """(E_phi^R, the leg readout) saved by ``scripts/fit_reestablish.py`` in one file
+    (:class:`ftnet.analysis.ReestablishNet`, :class:`ftnet.analysis.LegReadout`); None for what it lacks."""
+    from ftnet.analysis import LegReadout, ReestablishNet
 
     path = Path(path)
     if not path.is_file():
-        return None
+        return None, None
     saved = torch.load(path, map_location=device, weights_only=True)
     net = ReestablishNet(saved["latent_dim"], saved["out_dim"]).to(device)
     net.load_state_dict(saved["state_dict"])
-    return net.eval()
-
-
-def load_leg_readout(path: Path, device: str):
-    """The leg readout (:class:`ftnet.analysis.LegReadout`) saved beside E_phi^R, or None."""
-    from ftnet.analysis import LegReadout
-
-    path = Path(path)
-    if not path.is_file():
-        return None
-    saved = torch.load(path, map_location=device, weights_only=True)
-    if "leg_readout" not in saved:
-        return None
-    net = LegReadout(saved["latent_dim"]).to(device)
-    net.load_state_dict(saved["leg_readout"])
-    return net.eval()
+    legs = None
+    if "leg_readout" in saved:
+        legs = LegReadout(saved["latent_dim"]).to(device)
+        legs.load_state_dict(saved["leg_readout"])
+        legs.eval()
+    return net.eval(), legs
 
 
 def run(session: LiveSession, on_step=None, should_stop=lambda: False, max_steps: int | None = None) -> int:
