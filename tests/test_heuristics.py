@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 
 import mujoco
 import pytest
 import torch
 
+from ftnet import go1
 from ftnet import heuristics as H
 from ftnet.config import HEURISTIC_WEIGHTS
 
@@ -130,3 +132,48 @@ def test_env_com_is_the_whole_robot_com(ft_flat_env):
     assert {"vhip_angle", "vhip_acceleration", "support_polygon_distance"} <= set(names)
     assert "Episode_Reward/vhip_angle" in env.extras["log"]
     assert "Episode_Monitor/support_polygon_distance" in env.extras["log"]
+
+
+@pytest.mark.parametrize("recorded", [False, True])
+def test_a_reset_world_starts_from_its_new_state(ft_task, recorded):
+    """The step that resets a world leaves it with the positions and velocity of its new state, as MuJoCo C
+    computes them on that world's qpos and randomised masses: p_COM (subtree_com), the foot contact points
+    (geom_xpos minus the radius), the COP of no contact (their mean), the COM velocity (subtree_linvel) and a zero
+    COM acceleration; the next step's finite differences and the ZMP are then those of a robot, not of a jump from
+    the world's old place (before the fix: 652 m/s, 32,600 m/s^2 and a ZMP 133 m away). Eager and recorded."""
+    from ftnet.env import Go1Env
+    from ftnet.rewards import zmp_com_distance
+
+    cfg = dataclasses.replace(
+        ft_task.env, num_envs=3, terrain=dataclasses.replace(ft_task.env.terrain, kind="flat"),
+        sim=dataclasses.replace(ft_task.env.sim, capture_env_step=recorded),
+        termination=dataclasses.replace(ft_task.env.termination, episode_length_s=0.2))  # a time-out every 10 steps
+    env = Go1Env(cfg, "cpu")
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(20):  # the 20th step times out and resets every world (replayed, when recorded)
+        env.step(0.3 * torch.randn(3, 12, generator=gen))
+    assert int(env.episode_length_buf[0]) == 0, "world 0 was not reset"
+    assert env._step_graph is None or env._step_graph.recorded == recorded
+    w = 0
+    host = copy.copy(env.mjm)
+    host.body_mass[:] = env.rigid_body._mass[w].double().numpy()
+    host.body_ipos[:] = env.rigid_body._ipos[w].double().numpy()
+    mjd = mujoco.MjData(host)
+    mujoco.mj_setConst(host, mjd)
+    mjd.qpos[:] = env.sim.qpos[w].double().numpy()
+    mjd.qvel[:] = env.sim.qvel[w].double().numpy()
+    mujoco.mj_forward(host, mjd)
+    mujoco.mj_subtreeVel(host, mjd)
+    assert torch.allclose(env.com[w].double(), torch.as_tensor(mjd.subtree_com[0]), atol=1e-5)
+    feet = [host.geom(f).id for f in go1.FEET]
+    radius = host.geom_size[feet[0], 0]
+    expected_feet = torch.as_tensor(mjd.geom_xpos[feet] - [0.0, 0.0, radius])
+    assert torch.allclose(env.foot_pos[w].double(), expected_feet, atol=1e-5)
+    assert not env.foot_contact[w].any() and torch.allclose(env.cop[w].double(), expected_feet.mean(0), atol=1e-5)
+    assert torch.allclose(env.com_vel[w].double(), torch.as_tensor(mjd.subtree_linvel[0]), atol=1e-5)
+    assert torch.equal(env.com_acc[w], torch.zeros(3))
+    assert torch.equal(env.last_com[w], env.com[w])
+    env.step(torch.zeros(3, 12))
+    # one step on: the spawn's velocities (at most 0.5 m/s, 0.5 rad/s) and a drop of a few cm, not a jump
+    assert float(env.com_vel[w].norm()) < 2.0 and float(env.com_acc[w].norm()) < 100.0
+    assert float(zmp_com_distance(env)[w]) < 0.5

@@ -16,7 +16,9 @@ State buffers that reward and observation functions read (all (num_envs, ...), b
     foot_pos (4, 3, world: foot contact points), cop (3, world: Eq. 2), motor_strength (12), fault_active ().
 
 Body and geom positions (com, foot_pos) and the touch sensors come from the last physics substep's forward pass,
-i.e. one substep (5 ms) before qpos and qvel, which the observations use directly.
+i.e. one substep (5 ms) before qpos and qvel, which the observations use directly. In a world just reset, com and
+foot_pos are those of its new state (a kinematics pass), com_vel the new state's COM velocity, com_acc 0 and the
+touch sensors cleared.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from ftnet import gait, go1, heuristics, observations
 from ftnet.capture import GraphCaptureError, PersistentState, StepGraph, clone_outputs
 from ftnet.config import EnvCfg
 from ftnet.faults import FaultSpec, MotorFaults
-from ftnet.math import quat_rotate_inverse, quat_yaw, yaw_quat
+from ftnet.math import quat_rotate, quat_rotate_inverse, quat_yaw, yaw_quat
 from ftnet.randomization import BATCHED_FIELDS, RigidBodyRandomizer
 from ftnet.rewards import RewardManager
 from ftnet.scene import build_scene
@@ -367,13 +369,24 @@ class Go1Env(VecEnv):
         if self.faults is not None:
             self.faults.resample(mask)
         self.rigid_body.resample(mask)
+        # positions only a physics step refreshes (COM, feet): those of the new state, from a kinematics pass; the
+        # worlds that go on keep the ones their step read
+        com, foot_pos = self.com, self.foot_pos
+        sim.kinematics()
         self._refresh_state()
+        self.com = torch.where(m1, self.com, com)
+        self.foot_pos = torch.where(m1.unsqueeze(-1), self.foot_pos, foot_pos)
         # contact sensors of a reset world describe its old state until the next physics step: clear them
         self.foot_force = torch.where(m1, 0.0, self.foot_force)
         self.foot_contact = self.foot_contact & ~m1
+        self.cop = heuristics.center_of_pressure(self.foot_pos, self.foot_force, self.foot_contact)
         self.last_dof_vel = torch.where(m1, 0.0, self.last_dof_vel)
+        # the new state's COM velocity (its joints at rest: the trunk's twist carried to the COM); its acceleration
+        # is not known before a physics step: 0
+        omega = quat_rotate(self.base_quat, sim.qvel[:, 3:6])  # the free joint's angular velocity, to the world frame
+        com_vel = sim.qvel[:, 0:3] + torch.cross(omega, self.com - self.base_pos, dim=1)
         self.last_com = torch.where(m1, self.com, self.last_com)
-        self.com_vel = torch.where(m1, 0.0, self.com_vel)
+        self.com_vel = torch.where(m1, com_vel, self.com_vel)
         self.com_acc = torch.where(m1, 0.0, self.com_acc)
         self._resample_commands(mask)
 

@@ -112,15 +112,18 @@ class Simulator:
         """Recompute derived quantities (kinematics, contacts, sensors) of the current state."""
         self._run(lambda: mjw.forward(self.m, self.d))
 
+    def kinematics(self) -> None:
+        """Body, inertial-frame, geom and site poses (xpos, xipos, geom_xpos, ...) of the current qpos, every world:
+        mujoco_warp's kinematics pass, no contacts or forces. A reset writes qpos, whose poses the physics would
+        only compute at the next step; this gives them at once, also inside a step torch is recording."""
+        self._warp_now_or_recorded(lambda: mjw.kinematics(self.m, self.d))
+
     def step(self) -> None:
         """Advance every world by ``decimation`` physics steps (one policy step)."""
         if self._graph is None and self.use_graph:
             self.compile()
         self.overflow.zero_()  # the flags then describe this policy step (mujoco_warp only ever sets bits)
-        if self._cuda and torch.cuda.is_current_stream_capturing():
-            self._substeps_into_torch_capture()
-        else:
-            capture.external(self._launch)  # a part of the CPU stand-in's recording, if one is in progress
+        self._warp_now_or_recorded(self._substeps, now=self._launch)
 
     def _launch(self) -> None:
         if self._graph is not None:
@@ -128,15 +131,23 @@ class Simulator:
         else:
             self._run(self._substeps)
 
-    def _substeps_into_torch_capture(self) -> None:
-        """The substeps' kernels into the CUDA graph torch is capturing on its current stream (warp's own graph
-        cannot be launched into a capture): warp joins the capture as an external one (for its conditional loops
-        and graph-owned temporaries) in torch's default capture mode, "global"."""
+    def _warp_now_or_recorded(self, fn, now=None) -> None:
+        """Warp work ``fn``: into the CUDA graph torch is capturing, if it is; else run now (``now()``, by default
+        ``fn`` on warp's stream), and, inside a CPU recording in progress, as a part of it (``capture.external``)."""
+        if self._cuda and torch.cuda.is_current_stream_capturing():
+            self._into_torch_capture(fn)
+        else:
+            capture.external(now or (lambda: self._run(fn)))
+
+    def _into_torch_capture(self, fn) -> None:
+        """``fn``'s kernels into the CUDA graph torch is capturing on its current stream (warp's own graph cannot
+        be launched into a capture): warp joins the capture as an external one (for its conditional loops and
+        graph-owned temporaries) in torch's default capture mode, "global"."""
         stream = wp.stream_from_torch(torch.cuda.current_stream(self.device))
         with wp.ScopedDevice(self.wp_device), wp.ScopedStream(stream, sync_enter=False):
             wp.capture_begin(stream=stream, external=True, capture_mode=wp.CaptureMode.GLOBAL)
             try:
-                self._substeps()
+                fn()
             finally:
                 wp.capture_end(stream=stream)
 
