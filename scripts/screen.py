@@ -206,7 +206,8 @@ def main(argv: list[str] | None = None) -> dict:
            "runs": records}
     args.out.with_suffix(".json").write_text(json.dumps(out, indent=1))
     keys = [f"Gait/duty_{leg}" for leg in ("FR", "FL", "RR", "RL")] + ["Gait/lifted_foot_share",
-            "Train/mean_reward", "Episode_Reward/tracking_lin_vel", "Episode_Monitor/vhip_acceleration"]
+            "Gait/foot_x_FR", "Gait/foot_x_FL", "Train/mean_reward", "Episode_Reward/tracking_lin_vel",
+            "Episode_Monitor/vhip_acceleration"]
     print("run | it | " + " | ".join(k.split("/")[1] for k in keys))
     for r in records:
         f = r["final_20_iterations"]

@@ -183,7 +183,8 @@ def _seed_row(seed, ssr, dyn_fr, duty_rr, feet, fd):
     rates = {"SsR": ssr, "DynR": sum(dyn.values()) / 4, "FTL": sum(dyn.values()) / 4,
              "per_leg": {"SsR": dict.fromkeys(legs, ssr), "DynR": dyn, "FTL": dyn}}
     gait = {"feet_in_use": feet, "duty": {"FR": 0.6, "FL": 0.6, "RR": duty_rr, "RL": 0.5},
-            "load_n": dict.fromkeys(legs, 30.0), "mean_vx": 0.3, "yaw_rate": 0.01}
+            "load_n": dict.fromkeys(legs, 30.0), "foot_offset_m": dict.fromkeys(legs, [0.1 * seed, 0.0]),
+            "mean_vx": 0.3, "yaw_rate": 0.01}
     return {"seed": seed, "checkpoint": f"s{seed}/model_9.pt", "FD_0.3": fd, "FD_0.1": 2 * fd, **rates,
             "gait": gait, "encoder": {**rates, "SsR": 100.0}}
 
@@ -206,6 +207,7 @@ def test_a_variant_over_seeds_is_their_mean_with_pooled_intervals_and_spread():
     g = r["gait"]
     assert g["feet_in_use"] == 3 and g["feet_in_use_per_seed"] == [3, 4]
     assert g["duty"]["RR"] == pytest.approx(0.25) and g["duty_min"]["RR"] == 0.0 and g["duty_min"]["FR"] == 0.6
+    assert g["foot_offset_m"]["FR"] == pytest.approx([0.15, 0.0])  # seeds 0.1 and 0.2 m ahead of the COM
     assert r["encoder"]["SsR"] == 100.0 and r["encoder"]["SsR_ci95"] == pytest.approx([97.1, 100.0], abs=0.05)
     assert r["spread"]["encoder"]["DynR"] == [75.0, 100.0]
     assert [s["seed"] for s in r["seeds"]] == [1, 2]

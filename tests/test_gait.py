@@ -3,6 +3,8 @@ robot that holds one foot up."""
 
 from __future__ import annotations
 
+import math
+
 import pytest
 import torch
 
@@ -14,36 +16,62 @@ def trot(k: int) -> list[bool]:
     return [k % 2 == 0, k % 2 == 1, k % 2 == 1, k % 2 == 0]
 
 
+# feet relative to the COM, heading frame: world 0 a wide base, world 1 every foot 2 cm ahead of the COM
+WIDE = [[0.15, -0.1], [0.15, 0.1], [-0.2, -0.1], [-0.2, 0.1]]
+NARROW = [[0.02, 0.0]] * 4
+
+
 def test_counter_against_a_hand_made_sequence():
-    """World 0 trots for 100 steps; world 1 trots with RR never down, and a fault is in force from step 80.
-    Healthy walking steps: 100 and 80. Pooled duty factors: FR (50 + 40) / 180 = 0.5, RR (50 + 0) / 180 = 5 / 18;
-    world 1 walks on three feet, so the lifted-foot share is 1 / 2."""
+    """World 0 trots for 100 steps on a wide base; world 1 trots with RR never down and every foot 2 cm ahead of
+    the COM, and a fault is in force from step 80. Healthy walking steps: 100 and 80. Pooled duty factors: FR
+    (50 + 40) / 180 = 0.5, RR (50 + 0) / 180 = 5 / 18; world 1 walks on three feet, so the lifted-foot share is
+    1 / 2. Foot offsets over the loaded steps: FR x (50 * 0.15 + 40 * 0.02) / 90 = 0.0922, y (50 * -0.1 + 40 * 0)
+    / 90 = -0.0556; RR only world 0's, (-0.2, -0.1)."""
     g = GaitCounter(2, torch.device("cpu"))
     cmd = torch.tensor([[0.5, 0.0, 0.0], [0.3, 0.2, 0.0]])
+    offsets = torch.tensor([WIDE, NARROW])
     for k in range(100):
         c = torch.tensor([trot(k), trot(k)])
         c[1, 2] = False
-        g.update(c, cmd, torch.tensor([False, k >= 80]))
+        g.update(c, cmd, torch.tensor([False, k >= 80]), offsets)
     assert g.steps.tolist() == [100.0, 80.0]
     assert g.duty()[1].tolist() == pytest.approx([0.5, 0.5, 0.0, 0.5])
     out = g.finished(torch.tensor([True, True]))
-    assert out.tolist() == pytest.approx([0.5, 0.5, 5 / 18, 0.5, 0.5])
-    assert len(LOG_KEYS) == 5 and LOG_KEYS[2] == "Gait/duty_RR"
+    fr_x, fl_y = (7.5 + 0.8) / 90, (5.0 + 0.0) / 90
+    expected = [0.5, 0.5, 5 / 18, 0.5, 0.5, fr_x, fr_x, -0.2, (-10.0 + 0.8) / 90, -fl_y, fl_y, -0.1, fl_y]
+    assert out.tolist() == pytest.approx(expected)
+    assert len(LOG_KEYS) == 13 and LOG_KEYS[2] == "Gait/duty_RR"
+    assert LOG_KEYS[5] == "Gait/foot_x_FR" and LOG_KEYS[12] == "Gait/foot_y_RL"
     # no episode ends: the last values stay; a reset world starts from zero
-    assert g.finished(torch.tensor([False, False])).tolist() == pytest.approx([0.5, 0.5, 5 / 18, 0.5, 0.5])
+    assert g.finished(torch.tensor([False, False])).tolist() == pytest.approx(expected)
     g.reset(torch.tensor([False, True]))
-    assert g.steps.tolist() == [100.0, 0.0] and g.contact_steps[1].sum() == 0.0
+    assert g.steps.tolist() == [100.0, 0.0] and g.contact_steps[1].sum() == 0.0 and g.offset_sums[1].abs().sum() == 0
+
+
+def test_foot_offsets_in_the_heading_frame():
+    """A robot heading along +y (yaw pi/2) with a foot 0.2 m further along +y and 0.1 m along -x than its COM: that
+    foot is 0.2 m ahead and 0.1 m to the left (-x is the robot's left when it faces +y); the COM's height does not
+    matter."""
+    from ftnet.gait import foot_offsets
+
+    yaw = math.pi / 2
+    quat = torch.tensor([[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]])
+    com = torch.tensor([[1.0, 2.0, 0.3]])
+    feet = torch.tensor([[[0.9, 2.2, 0.0]] * 4])
+    assert foot_offsets(feet, com, quat)[0, 0].tolist() == pytest.approx([0.2, 0.1], abs=1e-6)
 
 
 def test_standing_and_short_episodes_do_not_count():
     """A standing command (planar norm below 0.1 m/s) is not walking; an episode of fewer than 50 walking steps
     gives duty factors but no lifted-foot verdict."""
     g = GaitCounter(1, torch.device("cpu"))
+    wide = torch.tensor([WIDE])
     for k in range(30):
-        g.update(torch.tensor([trot(k)]), torch.tensor([[0.05, 0.0, 0.5]]), torch.tensor([False]))
+        g.update(torch.tensor([trot(k)]), torch.tensor([[0.05, 0.0, 0.5]]), torch.tensor([False]), wide)
     assert g.steps.item() == 0.0
     for k in range(30):
-        g.update(torch.tensor([[True, True, False, True]]), torch.tensor([[0.4, 0.0, 0.0]]), torch.tensor([False]))
+        g.update(torch.tensor([[True, True, False, True]]), torch.tensor([[0.4, 0.0, 0.0]]), torch.tensor([False]),
+                 wide)
     out = g.finished(torch.tensor([True]))
     assert out[:4].tolist() == pytest.approx([1.0, 1.0, 0.0, 1.0])
     assert out[4].item() == 0.0  # 30 < 50 steps: not judged
@@ -54,7 +82,7 @@ def test_feet_in_use_threshold():
 
 
 def test_env_logs_gait(env):
-    """The env's finished-episode log carries the five Gait/ values."""
+    """The env's finished-episode log carries the Gait/ values."""
     _, _, _, extras = env.step(torch.zeros(env.num_envs, 12))
     assert set(LOG_KEYS) <= set(extras["log"])
 

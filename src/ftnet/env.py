@@ -256,7 +256,8 @@ class Go1Env(VecEnv):
         self.com_acc = (com_vel - self.com_vel) / self.dt
         self.com_vel, self.last_com = com_vel, self.com
         self._update_feet_air_time()
-        self.gait.update(self.foot_contact, self.commands, self.fault_active)
+        self.gait.update(self.foot_contact, self.commands, self.fault_active,
+                         gait.foot_offsets(self.foot_pos, self.com, self.base_quat))
         self._check_termination()
         rewards = self.reward_manager.compute(self, valid=~self.blown_up)
         dones = self.terminated | self.time_outs

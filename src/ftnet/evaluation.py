@@ -222,10 +222,12 @@ def healthy_gait(env, policy, cfg: EvalCfg, steps: int = 500, skip: int = 100) -
     """The healthy gait at the walking command (``speed``, 0, 0): no fault, every world from the start pose; the
     first ``skip`` policy steps (2 s) are left out. Per foot (:data:`ftnet.go1.LEGS`): the duty factor (share of
     steps in contact, mean over the worlds), the mean normal load (N) and the mean height of the sphere's lowest
-    point (m); ``feet_in_use``, how many feet have a duty factor of at least :class:`ftnet.gait.GaitCfg`'s
-    ``min_duty`` (0.25), with ``feet_in_use_per_world``; the mean forward speed and yaw rate (rad/s), and each term
-    of the env's reward per second (w_i r_i). Definitions: :mod:`ftnet.gait`."""
-    from ftnet.gait import GaitCfg, feet_in_use
+    point (m), the mean position of its contact point relative to the COM's projection while loaded (m, heading
+    frame x forward, y left; :func:`ftnet.gait.foot_offsets`); ``feet_in_use``, how many feet have a duty factor
+    of at least :class:`ftnet.gait.GaitCfg`'s ``min_duty`` (0.25), with ``feet_in_use_per_world``; the mean
+    forward speed and yaw rate (rad/s), and each term of the env's reward per second (w_i r_i). Definitions:
+    :mod:`ftnet.gait`."""
+    from ftnet.gait import GaitCfg, feet_in_use, foot_offsets
 
     if env.faults is not None:
         env.set_faults([])
@@ -234,6 +236,7 @@ def healthy_gait(env, policy, cfg: EvalCfg, steps: int = 500, skip: int = 100) -
     contact = torch.zeros(env.num_envs, 4, device=env.device)
     force = torch.zeros_like(contact)
     foot_z = torch.zeros_like(contact)
+    offset = torch.zeros(env.num_envs, 4, 2, device=env.device)
     vx = torch.zeros(env.num_envs, device=env.device)
     wz = torch.zeros_like(vx)
     obs = env.get_observations()
@@ -246,6 +249,7 @@ def healthy_gait(env, policy, cfg: EvalCfg, steps: int = 500, skip: int = 100) -
                 contact += env.foot_contact.float()
                 force += env.foot_force
                 foot_z += env.foot_pos[:, :, 2]
+                offset += foot_offsets(env.foot_pos, env.com, env.base_quat) * env.foot_contact.unsqueeze(-1)
                 vx += env.base_lin_vel[:, 0]
                 wz += env.base_ang_vel[:, 2]
     n = max(steps - skip, 1)
@@ -254,6 +258,8 @@ def healthy_gait(env, policy, cfg: EvalCfg, steps: int = 500, skip: int = 100) -
     legs = lambda x: dict(zip(go1.LEGS, x.mean(0).tolist()))  # noqa: E731
     return {"cmd": [cfg.speed, 0.0, 0.0], "worlds": env.num_envs, "steps": steps, "skip": skip,
             "duty": legs(duty), "load_n": legs(force / n), "foot_height_m": legs(foot_z / n),
+            "foot_offset_m": {leg: [round(v, 4) for v in xy] for leg, xy in
+                              zip(go1.LEGS, (offset.sum(0) / contact.sum(0).clamp(min=1.0).unsqueeze(-1)).tolist())},
             "feet_in_use": int(feet_in_use(duty.mean(0), min_duty)),
             "feet_in_use_per_world": feet_in_use(duty, min_duty).tolist(),
             "mean_vx": (vx / n).mean().item(), "yaw_rate": (wz / n).mean().item(),
@@ -390,6 +396,8 @@ def _gait_over_seeds(gaits: list[dict]) -> dict:
             "duty": {leg: mean("duty", leg) for leg in go1.LEGS},
             "duty_min": {leg: min(g["duty"][leg] for g in gaits) for leg in go1.LEGS},
             "load_n": {leg: mean("load_n", leg) for leg in go1.LEGS},
+            "foot_offset_m": {leg: [sum(g["foot_offset_m"][leg][a] for g in gaits) / len(gaits) for a in (0, 1)]
+                              for leg in go1.LEGS},
             "mean_vx": mean("mean_vx"), "yaw_rate": mean("yaw_rate")}
 
 
