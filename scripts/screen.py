@@ -1,7 +1,7 @@
 """Screening runs side by side on one GPU: the rows of a study, each a task plus reward weights, at several seeds,
 trained for the same budget and resumable in chunks.
 
-    python scripts/screen.py --rows paper,none,no_vhip_acc,share5,share5_forms,paper_ramp,paper_noclip --seeds 1 2 --num_envs 4096 \\
+    python scripts/screen.py --rows paper,none,no_vhip_acc,share5,share5_forms,paper_ramp,paper_noclip,margin --seeds 1 2 --num_envs 4096 \\
         --iterations 500 --logdir /root/runs --time_limit 270 --out $OUT/screen \\
         --train_args "--adaptor_iterations 0"
 
@@ -48,7 +48,10 @@ REFERENCE_GAIT = {
     # support-polygon term under a fault is set against its mean over the fault-active steps (it is 0 otherwise).
     "tracking_per_s": 1.443,
     "means": {"vhip_angle": 0.1894, "vhip_acceleration": 37.87, "support_polygon_distance": 0.0792,
-              "vhip_angle_deadzone": 0.0994, "vhip_acceleration_abs": 5.210, "support_polygon_distance_fault": 0.0897},
+              "vhip_angle_deadzone": 0.0994, "vhip_acceleration_abs": 5.210, "support_polygon_distance_fault": 0.0897,
+              # scripts/reward_rates.py ... --env_task go1_ft --reward support_polygon_margin=1 (2026-12-21, same
+              # worlds, steps and seed): a trot's COM is 1.8 cm off the diagonal of its two feet on the mean
+              "support_polygon_margin": -0.0182},
 }
 """The healthy four-foot gait the paper's rule (Sec. III-A.1) sets weights against."""
 
@@ -59,6 +62,10 @@ def _share(share: float, terms: tuple[str, ...]) -> dict[str, float]:
 
 FORMS = ("vhip_angle_deadzone", "vhip_acceleration_abs", "support_polygon_distance_fault")
 
+MARGIN_WEIGHT = 0.05 * REFERENCE_GAIT["tracking_per_s"] / abs(REFERENCE_GAIT["means"]["support_polygon_margin"])
+"""The stability margin as a reward (positive weight) of 5 % of tracking in magnitude on the reference gait: the
+paper's rule (Sec. III-A.1) for a term that pays for what the other forms penalise."""
+
 ROWS: dict[str, tuple[str, dict[str, float]]] = {
     "paper": ("go1_ft_paper", {}),  # Table I as printed
     "none": ("go1_ft_paper", OFF),  # no heuristic terms (the baseline [29] of Sec. IV-E)
@@ -67,6 +74,9 @@ ROWS: dict[str, tuple[str, dict[str, float]]] = {
     "share5_forms": ("go1_ft_paper", {**OFF, **_share(0.05, FORMS)}),  # dead zone, |theta_ddot|, SP under a fault
     "paper_ramp": ("go1_ft_paper_ramp", {}),  # Table I, the terms ramped in over iterations 100-300
     "paper_noclip": ("go1_ft_paper_noclip", {}),  # Table I, the total reward not clipped at zero
+    # forms that do not reward a narrow base (issue 49): the angle past a dead zone, no theta_ddot^2, and the
+    # support polygon's stability margin rewarded (it grows with a wide base where Eq. 6's distance shrinks)
+    "margin": ("go1_ft_paper", {**OFF, **_share(0.05, ("vhip_angle_deadzone",)), "support_polygon_margin": MARGIN_WEIGHT}),
 }
 """Row name -> (task, reward weights set on top of the task's)."""
 

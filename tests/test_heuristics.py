@@ -82,10 +82,38 @@ def test_triangle_segment_point_and_none():
     assert spd([0.25, 0.5], SQUARE, (0, 0, 0, 0)) == pytest.approx(0.75)
 
 
+def margin(com, feet, contact=(1, 1, 1, 1)):
+    return H.support_polygon_margin(torch.tensor([com]), feet, torch.tensor([contact]).bool()).item()
+
+
+def test_stability_margin_grows_with_the_base():
+    """The margin is the signed distance to the polygon's boundary, by hand on RECT (feet at x +-0.2, y +-0.1):
+    COM at the centre 0.1 (the long sides); at x = 0.15, 0.05 from the front edge; at x = 0.3, 0.1 outside: -0.1.
+    RR lifted: the centre lies on the diagonal FR-RL of the triangle, margin 0, where Eq. 6's distance stays 0.2
+    (issue 49: the printed term does not see the base shrink, the margin does). Two feet, the diagonal FR-RL
+    (x + 2 y = 0): the COM at (0, 0.05) is 0.1 / sqrt 5 from it, margin -0.0447; past the segment's end, the
+    distance to the end. One foot: minus the distance to it. None: the rectangle of all four."""
+    assert margin([0.0, 0.0], RECT) == pytest.approx(0.1)
+    assert margin([0.15, 0.0], RECT) == pytest.approx(0.05)
+    assert margin([0.3, 0.0], RECT) == pytest.approx(-0.1)
+    assert margin([0.0, 0.0], RECT, (1, 1, 0, 1)) == pytest.approx(0.0, abs=1e-7)
+    assert spd([0.0, 0.0], RECT[..., :2], (1, 1, 0, 1)) == pytest.approx(0.2)
+    assert margin([0.05, 0.0], RECT, (1, 1, 0, 1)) == pytest.approx(0.05 / math.sqrt(5.0))  # inside the triangle
+    assert margin([0.0, 0.05], RECT, (1, 0, 0, 1)) == pytest.approx(-0.1 / math.sqrt(5.0))
+    assert margin([0.3, -0.1], RECT, (1, 0, 0, 1)) == pytest.approx(-0.1)  # beyond FR, the segment's end
+    assert margin([0.3, 0.3], RECT, (1, 0, 0, 0)) == pytest.approx(-math.hypot(0.1, 0.4))
+    assert margin([0.0, 0.0], RECT, (0, 0, 0, 0)) == pytest.approx(0.1)
+    # the foot order does not matter, and a foot inside the triangle of the others is no vertex
+    assert margin([0.0, 0.0], RECT[:, [3, 0, 2, 1]]) == pytest.approx(0.1)
+    inner = torch.tensor([[[0.0, 0.0], [2.0, 0.0], [0.0, 2.0], [0.5, 0.5]]])
+    assert margin([0.25, 0.25], inner) == pytest.approx(0.25)
+
+
 def test_batched_shapes():
     b = 5
-    d = H.support_polygon_distance(torch.rand(b, 2), torch.rand(b, 4, 3), torch.rand(b, 4) > 0.3)
-    assert d.shape == (b,) and torch.all(torch.isfinite(d))
+    for fn in (H.support_polygon_distance, H.support_polygon_margin):
+        d = fn(torch.rand(b, 2), torch.rand(b, 4, 3), torch.rand(b, 4) > 0.3)
+        assert d.shape == (b,) and torch.all(torch.isfinite(d))
     com, cop = torch.rand(b, 3), torch.rand(b, 3)
     assert H.vhip_angle(com, cop).shape == (b,) and H.vhip_angular_acceleration(com, cop).shape == (b,)
 

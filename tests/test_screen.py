@@ -25,6 +25,12 @@ def test_share_rows_follow_the_papers_rule(screen):
     assert forms["vhip_angle"] == forms["vhip_acceleration"] == forms["support_polygon_distance"] == 0.0
     assert forms["vhip_acceleration_abs"] == pytest.approx(-0.05 * 1.443 / 5.210)
     assert screen.ROWS["paper"] == ("go1_ft_paper", {})
+    # the margin row: Table I's three terms off, the dead-zone angle at 5 % (-0.05 * 1.443 / 0.0994 = -0.7259), the
+    # stability margin rewarded at 5 % of tracking in magnitude (0.05 * 1.443 / 0.0182 = +3.964)
+    _, m = screen.ROWS["margin"]
+    assert m == pytest.approx({"vhip_angle": 0.0, "vhip_acceleration": 0.0, "support_polygon_distance": 0.0,
+                               "vhip_angle_deadzone": -0.72586, "support_polygon_margin": 3.9643}, rel=1e-4)
+    assert len(screen.ROWS) <= 8  # the screen's budget: seed 1 of every row side by side on one card
 
 
 def test_chunks_resume_towards_the_iteration_budget(screen, tmp_path):
@@ -87,3 +93,25 @@ def test_table_reads_encoder_rates_from_a_with_encoder_evaluation():
     rows = table.run_rows(screen, None, {"variants": {"none_s1": ada}}, "docs/results/screen")
     assert rows[0]["encoder"] == {"SsR": 100.0, "DynR": 100.0, "FTL": 100.0, "per_leg": per}
     assert "| none_s1 | 500 | - / 4 | 0.50 / 0.50 / 0.50 / 0.50 | 100 / 100 / 100 | 90 / 80 / 70 |" in table.markdown(rows)
+
+
+def test_the_prediction_compares_the_best_gait_of_each_kind():
+    """scripts/screen_prediction.py: a row predicts a lifted foot when the best foot-lifting gait outscores the best
+    four-foot one (hand-made scores); every row's objective has its task's weights with the row's on top, clipped at
+    zero except under go1_ft_paper_noclip."""
+    from conftest import load_script
+
+    pred = load_script("screen_prediction")
+
+    def gait(feet, a, b):
+        return {"feet_in_use": feet, "objective_per_s": {"a": {"all": a}, "b": {"all": b}}}
+
+    gaits = {"w1": gait(4, 1.0, 1.0), "w2": gait(4, 1.2, 0.9), "l1": gait(3, 1.1, 1.3), "l2": gait(2, 0.5, 0.5)}
+    out = pred.predict(gaits, ["a", "b"])
+    assert out["a"]["predicts"] == "four feet" and out["a"]["four_feet"] == {"gait": "w2", "objective_per_s": 1.2}
+    assert out["b"]["predicts"] == "lifts a foot" and out["b"]["foot_lifted"] == {"gait": "l1", "objective_per_s": 1.3}
+    rows = pred.row_rewards()
+    weights, clipped = rows["paper"]
+    assert clipped and weights["vhip_acceleration"] == -0.01 and weights["tracking_lin_vel"] == 1.0
+    assert rows["paper_noclip"][1] is False and rows["none"][0].get("vhip_acceleration") is None
+    assert rows["margin"][0]["support_polygon_margin"] == pytest.approx(3.9643, rel=1e-4)

@@ -144,7 +144,8 @@ HEURISTIC_WEIGHTS = MappingProxyType(
 
 
 RAMPED_TERMS = frozenset({n for w in HEURISTIC_WEIGHTS.values() for n in w} | {
-    "vhip_angle_deadzone", "vhip_acceleration_abs", "support_polygon_distance_fault", "feet_air_time_variance"})
+    "vhip_angle_deadzone", "vhip_acceleration_abs", "support_polygon_distance_fault", "support_polygon_margin",
+    "feet_air_time_variance"})
 """The terms ``RewardsCfg.heuristic_ramp`` scales: every heuristic variant's, and the other forms of Eqs. 3-6."""
 
 

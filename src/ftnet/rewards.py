@@ -135,6 +135,14 @@ def support_polygon_distance_fault(env: Go1Env) -> torch.Tensor:
 
 
 @term
+def support_polygon_margin(env: Go1Env) -> torch.Tensor:
+    """The support polygon's stability margin, the signed distance from COM^proj to its boundary (positive inside;
+    :func:`ftnet.heuristics.support_polygon_margin`): with a positive weight it rewards the wide base that Eq. 6's
+    max distance to the edges penalises."""
+    return heuristics.support_polygon_margin(env.com[:, :2], env.foot_pos[..., :2], env.foot_contact)
+
+
+@term
 def feet_air_time_variance(env: Go1Env) -> torch.Tensor:
     """Variance over the four feet of their air times plus that of their contact times, each the longer of the
     last finished phase and the current one, clipped at ``RewardsCfg.feet_air_time_variance_clip`` (the same idea
