@@ -24,9 +24,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent / "src"))
 
 from ftnet import cli  # noqa: E402
-from ftnet import go1  # noqa: E402
-from ftnet.faults import FAULT_SYNTAX, parse_faults  # noqa: E402
-from ftnet.math import quat_yaw  # noqa: E402
+from ftnet.envs import go1  # noqa: E402
+from ftnet.envs.faults import FAULT_SYNTAX, parse_faults  # noqa: E402
+from ftnet.envs.math import quat_yaw  # noqa: E402
 
 
 def parse_cmd(text: str) -> tuple[float, float, float]:
@@ -62,6 +62,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         "desktop viewer) or auto (native where a display is set, else the browser); faults and "
                         "commands are set while it runs")
     p.add_argument("--port", type=int, default=8080, help="--viewer viser: the port to serve on (default 8080)")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="--viewer viser: the interface to listen on (default 127.0.0.1, this machine only; 0.0.0.0 "
+                        "opens the page, and the motors, to anyone who reaches this machine)")
     p.add_argument("--fault", action="append", default=[], metavar="TARGET[:enc]=VALUE[@SECONDS]",
                    help=f"a fault, repeatable (without @SECONDS from t = 0): {FAULT_SYNTAX}")
     return p.parse_args(argv)
@@ -124,8 +127,8 @@ def main(argv: list[str] | None = None) -> dict:
         return live(args, task, ckpt, device, cmd, faults)
 
     import torch
-    from ftnet.env import Go1Env
-    from ftnet.runner import CheckpointError, load_policy
+    from ftnet.envs.env import Go1Env
+    from ftnet.learning.runner import CheckpointError, load_policy
 
     cli.setup_torch(device)
     obs_cfg = dataclasses.replace(task.env.observations, add_noise=False)
@@ -193,7 +196,7 @@ def main(argv: list[str] | None = None) -> dict:
                **summarize(records, args.settle_s, min((f.onset_s for f in faults), default=None))}
     print(f"[ftnet] play summary: {json.dumps(summary)}")
     if args.plot:
-        from ftnet.plots import gait_plot, velocity_plot
+        from ftnet.evaluation.plots import gait_plot, velocity_plot
 
         Path(args.plot).mkdir(parents=True, exist_ok=True)
         label = f"{task.name}, " + (", ".join(args.fault) if args.fault else "no fault")
@@ -225,7 +228,7 @@ def live(args: argparse.Namespace, task, ckpt, device: str, cmd, faults) -> dict
             import viser  # noqa: F401
         except ImportError:
             cli.fail('--viewer viser needs viser: pip install -e ".[viewer]"')
-    from ftnet.runner import CheckpointError
+    from ftnet.learning.runner import CheckpointError
     from ftnet.viewer.session import LiveSession
 
     cli.setup_torch(device)
@@ -242,9 +245,12 @@ def live(args: argparse.Namespace, task, ckpt, device: str, cmd, faults) -> dict
     else:
         from ftnet.viewer.browser import BrowserViewer
 
-        viewer = BrowserViewer(session, port=args.port)
-        print(f"[ftnet] viewer of {ckpt} at {viewer.url()} (on a remote machine: ssh -L {viewer.port}:localhost:"
-              f"{viewer.port} HOST, then open that URL here); Ctrl-C stops", flush=True)
+        viewer = BrowserViewer(session, port=args.port, host=args.host)
+        where = ("this machine only" if viewer.host in ("127.0.0.1", "localhost") else
+                 "every interface: anyone who can reach this machine can open the page and break motors")
+        print(f"[ftnet] viewer of {ckpt} at {viewer.url()}, listening on {viewer.host} ({where}; from another machine: "
+              f"ssh -L {viewer.port}:localhost:{viewer.port} HOST, then open http://localhost:{viewer.port}); "
+              "Ctrl-C stops", flush=True)
         steps = viewer.serve()
         viewer.stop()
     return {"checkpoint": str(ckpt), "viewer": kind, "steps": steps}

@@ -6,7 +6,7 @@
 Writes <logdir>/<experiment>/<timestamp>_<run_name>/: model_<it>.pt, TensorBoard events, config.json (the full
 resolved config) and summary.json (steps/s, wall time, final mean reward, the path it ran).
 
-On a CUDA device training takes the fast path by default: PPO's mini-batch step (ftnet.ppo.GraphPPO) and the torch
+On a CUDA device training takes the fast path by default: PPO's mini-batch step (ftnet.learning.ppo.GraphPPO) and the torch
 part of env.step (ftnet.capture) each recorded once as a CUDA graph and replayed. Where GraphPPO cannot take a
 config (symmetry, several GPUs) that part runs rsl-rl's update, said in one line; where a capture fails at the
 start, train.py starts itself again on the eager path with one line saying why (a failed capture leaves torch's
@@ -50,13 +50,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--no_cuda_graph", action="store_true",
                    help="the eager path on CUDA: neither PPO's step nor env.step recorded as a CUDA graph")
     p.add_argument("--cuda_graph_ppo", action="store_true",
-                   help="PPO's mini-batch step as one CUDA graph (TrainCfg.cuda_graph_ppo, ftnet.ppo.GraphPPO); "
+                   help="PPO's mini-batch step as one CUDA graph (TrainCfg.cuda_graph_ppo, ftnet.learning.ppo.GraphPPO); "
                         "the default on CUDA, asked for explicitly: a failed capture is an error, not a fallback")
     p.add_argument("--cuda_graph_capture_mode", default="global", choices=("global", "thread_local", "relaxed"),
                    help="capture_error_mode of that graph's capture (TrainCfg.cuda_graph_capture_mode)")
     p.add_argument("--cuda_graph_rollout", action="store_true",
                    help="record each iteration's whole collection as one graph and replay it (TrainCfg."
-                        "cuda_graph_rollout, ftnet.rollout; on the CPU its recorded stand-in)")
+                        "cuda_graph_rollout, ftnet.learning.rollout; on the CPU its recorded stand-in)")
     p.add_argument("--matmul_precision", choices=cli.MATMUL_PRECISIONS, default=None,
                    help="float32 matmul precision (TrainCfg.matmul_precision; default: the task's, 'highest'); "
                         "'high' uses TF32 tensor cores on CUDA")
@@ -147,8 +147,8 @@ def main(argv: list[str] | None = None) -> Path:
 
     import torch
     from ftnet.capture import GraphCaptureError
-    from ftnet.env import Go1Env
-    from ftnet.runner import CheckpointError, FTNetRunner
+    from ftnet.envs.env import Go1Env
+    from ftnet.learning.runner import CheckpointError, FTNetRunner
 
     train_cfg = task.train
     if args.matmul_precision is not None:

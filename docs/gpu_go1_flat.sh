@@ -11,6 +11,6 @@ python3 train.py --task go1_flat --num_envs "${NUM_ENVS:-4096}" --max_iterations
 grep -E "^\[ftnet\]" "$OUT/train.log"
 run=$(ls -d "${RUNS:-/root/runs}"/go1_flat/*_gpu | tail -1)
 python3 play.py --task go1_flat --load_run "$run" --cmd 0.5,0,0 --steps 500 --json "$OUT/play_go1_flat.json" 2>&1 | grep ftnet
-python3 scripts/collect_result.py "$run" "$OUT/play_go1_flat.json" "$OUT/go1_flat.json"
+python3 -m ftnet.evaluation.collect_result "$run" "$OUT/play_go1_flat.json" "$OUT/go1_flat.json"
 cp "$run/model_$((ITERS - 1)).pt" "$OUT/go1_flat_model.pt"
 gzip -c "$OUT/train.log" > "$OUT/train.log.gz" && rm "$OUT/train.log"

@@ -6,10 +6,10 @@
 #   bash docs/gpu_go1_ft.sh bench train:go1_ft              # call 2: throughput table, first chunk
 #   bash docs/gpu_go1_ft.sh train:go1_ft play:go1_ft eval   # call 3: last chunk, play check, Table II / Fig. 8
 # Jobs:
-#   bench        python -m ftnet.bench: physics ceiling, env.step, training iteration, PPO alone (BENCH_ENVS)
-#   benchgraph   python -m ftnet.bench --cuda_graph_ppo --capture_env_step on go1_ft (BENCH_ENVS): both graphs checked
+#   bench        python -m ftnet.perf.bench: physics ceiling, env.step, training iteration, PPO alone (BENCH_ENVS)
+#   benchgraph   python -m ftnet.perf.bench --cuda_graph_ppo --capture_env_step on go1_ft (BENCH_ENVS): both graphs checked
 #                against the eager code and timed beside it; the options that pass their checks and pay go into
-#                $RUNS/train_flags, which later train jobs on this machine add to TRAIN_ARGS (scripts/train_flags.py)
+#                $RUNS/train_flags, which later train jobs on this machine add to TRAIN_ARGS (ftnet.perf.train_flags)
 #   train:TASK   NUM_ENVS worlds (default 8192), seed SEED (default 1; other seeds get runs named gpu_s<SEED>), towards ITERS iterations (default 1000), TRAIN_S seconds,
 #                TRAIN_ARGS passed on to train.py (e.g. --no_cuda_graph), TRAIN_ARGS_<TASK> to that task's only;
 #                ITERS_<TASK> and NUM_ENVS_<TASK> override ITERS and NUM_ENVS for that task (e.g. in a trainpar)
@@ -51,17 +51,17 @@ last_checkpoint() {  # the highest model_<it>.pt over the task's runs, or nothin
 for job in "$@"; do
   case "$job" in
   bench)
-    python3 -m ftnet.bench --tasks go1_flat go1_ft --num_envs ${BENCH_ENVS:-4096 8192} --steps 100 \
+    python3 -m ftnet.perf.bench --tasks go1_flat go1_ft --num_envs ${BENCH_ENVS:-4096 8192} --steps 100 \
       --train_iterations 3 --ppo_only_iterations 5 --json "$OUT/bench.json" > "$OUT/bench.log" 2>&1 \
       || { tail -40 "$OUT/bench.log"; exit 1; }
     grep -E "^(task|go1_|PPO)" "$OUT/bench.log"
     ;;
   benchgraph)
-    python3 -m ftnet.bench --tasks go1_ft --num_envs ${BENCH_ENVS:-4096 8192} --steps 100 --train_iterations 5 \
+    python3 -m ftnet.perf.bench --tasks go1_ft --num_envs ${BENCH_ENVS:-4096 8192} --steps 100 --train_iterations 5 \
       --ppo_only_iterations 5 --cuda_graph_ppo --capture_env_step --json "$OUT/bench_graph.json" > "$OUT/bench_graph.log" 2>&1 \
       || { tail -40 "$OUT/bench_graph.log"; exit 1; }
     grep -E "^(task|go1_|PPO|GraphPPO|recorded|  (env.step|per iteration|rsl-rl))" "$OUT/bench_graph.log"
-    mkdir -p "$RUNS" && python3 scripts/train_flags.py "$OUT/bench_graph.json" | tee "$RUNS/train_flags"
+    mkdir -p "$RUNS" && python3 -m ftnet.perf.train_flags "$OUT/bench_graph.json" | tee "$RUNS/train_flags"
     ;;
   train:*)
     task=${job#train:}
@@ -122,7 +122,7 @@ for job in "$@"; do
     python3 play.py --task "$task" --load_run "$run" --cmd 0.35,0,0 --steps 1000 --fault FR_calf=0.0@10 \
       --json "$OUT/play_$task.json" 2>&1 | grep "ftnet\] play"
     runs=$(ls -d "$RUNS/$task"/*_gpu | paste -sd, -)
-    python3 scripts/collect_result.py "$runs" "$OUT/play_$task.json" "$OUT/$task.json" > /dev/null
+    python3 -m ftnet.evaluation.collect_result "$runs" "$OUT/play_$task.json" "$OUT/$task.json" > /dev/null
     python3 - "$OUT/$task.json" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))

@@ -5,11 +5,9 @@ mu for E_theta and the critic, the 30-step history for E_phi."""
 import dataclasses
 
 from ftnet.config import (
-    AdaptorCfg, EnvCfg, ObservationsCfg, RewardsCfg, SimCfg, TaskCfg, TerminationCfg, TrainCfg,
+    AdaptorCfg, DomainRandCfg, EnvCfg, FaultCfg, ObservationsCfg, RewardsCfg, SimCfg, TaskCfg, TerminationCfg,
+    TerrainCfg, TrainCfg,
 )
-from ftnet.faults import FaultCfg
-from ftnet.randomization import DomainRandCfg
-from ftnet.terrain import TerrainCfg
 
 TASK = TaskCfg(
     name="go1_ft",
@@ -29,7 +27,7 @@ TASK = TaskCfg(
     ),
     # FT-Net: pi and E_theta by PPO, E_phi regressed concurrently (Fig. 2); the critic also sees mu. PPO ends
     # with 150 iterations of E_phi on its own rollouts (policy frozen): without them E_phi, regressed only on
-    # E_theta-driven states, lets the deployed policy drift (ftnet.runner's docstring has the measurement)
+    # E_theta-driven states, lets the deployed policy drift (ftnet.learning.runner's docstring has the measurement)
     train=TrainCfg(
         experiment_name="go1_ft",
         max_iterations=2000,
@@ -41,7 +39,7 @@ TASK = TaskCfg(
 
 def with_heuristics(name: str, heuristics: str, description: str) -> TaskCfg:
     """go1_ft with another set of heuristic terms (``RewardsCfg.heuristics``: a variant of
-    ``ftnet.rewards.HEURISTIC_WEIGHTS``), under its own task and experiment name."""
+    ``ftnet.envs.rewards.HEURISTIC_WEIGHTS``), under its own task and experiment name."""
     return dataclasses.replace(
         TASK, name=name, description=description,
         env=dataclasses.replace(TASK.env, rewards=dataclasses.replace(TASK.env.rewards, heuristics=heuristics)),

@@ -15,11 +15,12 @@ torch.set_num_threads(1)
 
 
 def load_script(name: str):
-    """scripts/NAME.py as a module (the scripts are not a package)."""
+    """scripts/NAME.py (e.g. "heuristics/reward_rates") as a module (the scripts are not a package)."""
     import importlib.util
     from pathlib import Path
 
-    spec = importlib.util.spec_from_file_location(name, Path(__file__).parents[1] / "scripts" / f"{name}.py")
+    path = Path(__file__).parents[1] / "scripts" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name.replace("/", "_"), path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -45,7 +46,7 @@ def flat_task():
 
 
 def make_env(task, num_envs: int = 4, **obs_overrides):
-    from ftnet.env import Go1Env
+    from ftnet.envs.env import Go1Env
 
     obs = dataclasses.replace(task.env.observations, **obs_overrides)
     cfg = dataclasses.replace(task.env, num_envs=num_envs, observations=obs)
@@ -66,7 +67,7 @@ def ft_task():
 
 
 def _ft_flat(task):
-    from ftnet.env import Go1Env
+    from ftnet.envs.env import Go1Env
 
     cfg = dataclasses.replace(
         task.env,

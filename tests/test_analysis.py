@@ -6,11 +6,10 @@ import json
 import sys
 from pathlib import Path
 
-import pytest
 import torch
 
-from ftnet.analysis import ReestablishNet, integrated_gradients, linear_probe_accuracy, train_reestablish
-from ftnet.models import Adaptor
+from ftnet.evaluation.analysis import ReestablishNet, integrated_gradients, linear_probe_accuracy, train_reestablish
+from ftnet.learning.models import Adaptor
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -53,7 +52,7 @@ def test_reestablish_net_learns_mean_and_std():
 
 def test_analysis_command(tmp_path):
     import train
-    from ftnet import analysis
+    from ftnet.evaluation import analysis
 
     logdir = tmp_path / "logs"
     train.main(["--task", "go1_ft", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu",
@@ -75,7 +74,7 @@ def test_identification_accuracy_by_time_since_onset():
     code (0) before the onset and for the first 0.5 s after it, then the failed leg's code (1 + leg) on one axis
     each, with small noise. Before the onset the probe names 'normal' (1.0); in the first 0.5 s after it the latent
     still says normal while the label is the leg (0.0); from 0.5 s on the leg (1.0), every leg."""
-    from ftnet.analysis import identification_accuracy
+    from ftnet.evaluation.analysis import identification_accuracy
 
     g = torch.Generator().manual_seed(0)
     t, n = 100, 8
@@ -99,11 +98,11 @@ def test_identification_accuracy_by_time_since_onset():
 
 
 def test_a_delayed_latent_is_the_value_lag_steps_ago():
-    """scripts/latent_noise.py --delays: lag 2 over the values 0, 1, 2, 3, 4 gives 0, 0, 0, 1, 2 (the first value
+    """scripts/adaptor/latent_noise.py --delays: lag 2 over the values 0, 1, 2, 3, 4 gives 0, 0, 0, 1, 2 (the first value
     until two steps have passed); lag 0 gives each value at once."""
     from conftest import load_script
 
-    delayed = load_script("latent_noise").delayed
+    delayed = load_script("adaptor/latent_noise").delayed
     late = delayed(lambda x: x, 2)
     assert [late(x) for x in range(5)] == [0, 0, 0, 1, 2]
     now = delayed(lambda x: x, 0)
@@ -114,7 +113,7 @@ def test_a_shrunk_latent_moves_part_of_the_way_from_the_first():
     """beta 0.5 from a first value of 2: the values 2, 4, 10 read as 2, 3, 6; beta 1 leaves them as they are."""
     from conftest import load_script
 
-    shrunk = load_script("latent_noise").shrunk
+    shrunk = load_script("adaptor/latent_noise").shrunk
     half = shrunk(lambda x: torch.tensor(float(x)), 0.5)
     assert [half(x).item() for x in (2, 4, 10)] == [2.0, 3.0, 6.0]
     whole = shrunk(lambda x: torch.tensor(float(x)), 1.0)

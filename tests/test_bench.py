@@ -7,7 +7,7 @@ import json
 import pytest
 import torch
 
-from ftnet import bench
+from ftnet.perf import bench, checks
 
 
 def test_bench_writes_rows(tmp_path):
@@ -26,9 +26,8 @@ def test_bench_writes_rows(tmp_path):
 
 
 def test_train_flags_take_only_what_passed_and_paid():
-    from conftest import load_script
+    from ftnet.perf import train_flags as mod
 
-    mod = load_script("train_flags")
     row = {"task": "go1_ft", "env_steps_per_s": 4.1e5, "env_captured_steps_per_s": 5.6e5,
            "train_update_s_per_iter": 0.05, "train_stock_update_s_per_iter": 0.13}
     good = {"rows": [row], "graph_ppo_vs_rsl_rl": {"captured": True, "max_rel_loss_diff": 1e-6},
@@ -72,9 +71,8 @@ def test_train_flags_take_only_what_passed_and_paid():
 def test_rollout_and_precision_rows_keep_the_bench_schema(tmp_path):
     """--cuda_graph_rollout and --matmul_precision highest high on the CPU: the recorded rollout's check (0
     differing worlds at every step, as the control), TF32's check (no difference on the CPU), one row per
-    precision with the recorded rollout's figures beside the others, and scripts/train_flags.py still reads the
+    precision with the recorded rollout's figures beside the others, and ftnet.perf.train_flags still reads the
     JSON (the new checks sit beside captured_step_vs_eager, not in it)."""
-    from conftest import load_script
 
     out = bench.main(["--tasks", "go1_flat", "--num_envs", "4", "--steps", "2", "--train_iterations", "1",
                       "--cuda_graph_ppo", "--capture_env_step", "--cuda_graph_rollout", "--matmul_precision", "highest",
@@ -86,13 +84,15 @@ def test_rollout_and_precision_rows_keep_the_bench_schema(tmp_path):
     assert all(r["train_rollout_steps_per_s"] > 0 for r in out["rows"])
     assert set(out["captured_step_vs_eager"]) == {"go1_flat"}
     # before the new checks had their own keys, train_flags raised KeyError on them
-    assert set(load_script("train_flags").train_flags(out)) <= {"--cuda_graph_ppo", "--capture_env_step"}
+    from ftnet.perf.train_flags import train_flags
+
+    assert set(train_flags(out)) <= {"--cuda_graph_ppo", "--capture_env_step"}
 
 
 def test_tf32_changes_nothing_on_the_cpu():
     """TF32 is a CUDA tensor-core format: on the CPU, GraphPPO at matmul precision "high" computes exactly what it
     computes at "highest" (the comparison a card's bench makes, where it measures the difference)."""
-    r = bench.compare_matmul_precision("cpu", "high", updates=2, num_envs=8)
+    r = checks.compare_matmul_precision("cpu", "high", updates=2, num_envs=8)
     assert r["max_rel_loss_diff"] == 0.0 and r["max_param_diff"] == 0.0
     assert torch.get_float32_matmul_precision() == "highest"  # put back
 
@@ -100,7 +100,7 @@ def test_tf32_changes_nothing_on_the_cpu():
 def test_recorded_step_check_on_the_cpu_finds_no_difference():
     """The GPU check of the recorded env step, run on the CPU, where the physics is reproducible: the recorded
     env and the control env both equal the eager one exactly, step by step, from a common state each step."""
-    r = bench.compare_captured_step("go1_ft", "cpu", num_envs=4, steps=3)
+    r = checks.compare_captured_step("go1_ft", "cpu", num_envs=4, steps=3)
     assert r["recorded"] and r["worlds_compared"] > 0 and r["max_done_mismatch"] == 0
     assert r["per_step"]["obs"] == r["per_step"]["control_obs"] == [0.0, 0.0, 0.0]
     assert r["per_step"]["worlds"] == r["per_step"]["control_worlds"] == [0, 0, 0]
@@ -124,7 +124,7 @@ def test_concurrent_trainings_are_timed_together(tmp_path):
 
 
 def test_scene_sizes_of_a_standing_go1(flat_task):
-    """scripts/scene_sizes.py on a Go1 standing on flat ground (zero actions, 30 steps after the drop): four foot
+    """scripts/perf/scene_sizes.py on a Go1 standing on flat ground (zero actions, 30 steps after the drop): four foot
     spheres on the plane, one contact each, and 4 pyramid rows per condim-3 contact: 4 contacts and 16 rows per
     world at most, against go1_flat's 16 and 80 allocated."""
     import dataclasses
@@ -134,7 +134,7 @@ def test_scene_sizes_of_a_standing_go1(flat_task):
 
     task = dataclasses.replace(flat_task, env=dataclasses.replace(
         flat_task.env, observations=dataclasses.replace(flat_task.env.observations, add_noise=False)))
-    out = load_script("scene_sizes").scene_sizes(task, None, 2, 30, policy=lambda obs: torch.zeros(2, 12))
+    out = load_script("perf/scene_sizes").scene_sizes(task, None, 2, 30, policy=lambda obs: torch.zeros(2, 12))
     c, r = out["contacts_per_world"], out["constraint_rows_per_world"]
     assert (c["max"], r["max"]) == (4, 16)
     assert (c["allocated_per_world"], r["allocated_per_world"]) == (16, 80)
@@ -142,11 +142,11 @@ def test_scene_sizes_of_a_standing_go1(flat_task):
 
 
 def test_profile_summary_of_a_hand_made_trace():
-    """ftnet.profiling on a trace worked out by hand: one iteration 0-1000 us holding the update 500-800 us; a warp
+    """ftnet.perf.profiling on a trace worked out by hand: one iteration 0-1000 us holding the update 500-800 us; a warp
     kernel (physics) 0-100 and a torch kernel 200-250 in the collection, a GEMM 550-650 and a torch kernel 600-700
     overlapping it in the update. Collection: 1000 - 300 = 700 us of wall time, 150 us busy; update: 300 us, busy
     550-700 = 150 us (the overlap counted once), its kinds 100 + 100 us."""
-    from ftnet.profiling import kernel_kind, summarize_trace
+    from ftnet.perf.profiling import kernel_kind, summarize_trace
 
     def x(name, cat, ts, dur):
         return {"ph": "X", "name": name, "cat": cat, "ts": ts, "dur": dur}

@@ -110,7 +110,7 @@ def test_recording_refuses_what_a_cuda_graph_cannot_hold(body, why):
 def test_recorded_go1_ft_step_equals_the_eager_one(ft_task):
     """Faults, terrain, randomisation, resets (1 s episodes) and a mid-run command change: a go1_ft env that
     replays its recorded step gives bit-identical observations, rewards, dones and logs to an eager one."""
-    from ftnet.env import Go1Env
+    from ftnet.envs.env import Go1Env
 
     def make(capture: bool) -> Go1Env:
         cfg = dataclasses.replace(

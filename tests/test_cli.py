@@ -130,6 +130,17 @@ def test_bad_arguments_exit_2(tmp_path):
     assert r.returncode == 2 and "has no adaptor" in r.stderr
 
 
+def test_a_mistyped_path_is_reported_as_missing_with_what_is_there():
+    """A --load_run or --variant that names a directory that does not exist says so and lists what its parent
+    holds (here pretrained/'s policies), instead of a run not found under logs/ or an unknown task."""
+    for cmd in (("play.py", "--load_run", "pretrained/does_not_exist", "--device", "cpu"),
+                ("-m", "ftnet.eval", "--variant", "acdr=pretrained/nope", "--out", "nowhere")):
+        r = _run(*cmd)
+        assert r.returncode == 2, r.stderr
+        assert "does not exist" in r.stderr and "pretrained/ holds:" in r.stderr and "go1_ft_acdr" in r.stderr
+        assert "logs" not in r.stderr and "unknown task" not in r.stderr
+
+
 def test_corrupted_checkpoint_and_wrong_task_exit_2(run_dir, tmp_path):
     import shutil
 
@@ -240,7 +251,7 @@ def test_side_camera_looks_at_the_robots_right_side():
 
     import mujoco
 
-    from ftnet.math import yaw_quat
+    from ftnet.envs.math import yaw_quat
 
     mjm = mujoco.MjModel.from_xml_path(str(Path(__file__).parents[1] / "robots/go1/go1.xml"))
     cam = play._side_camera(mjm)
@@ -274,7 +285,7 @@ def test_a_failed_default_capture_restarts_eagerly(tmp_path, monkeypatch, capsys
     """A default graph whose capture fails in the first iteration (a CUDA capture, stood in for on the CPU): the run
     directory goes and train.py replaces itself by the same command with --no_cuda_graph."""
     from ftnet.capture import GraphCaptureError
-    from ftnet.env import Go1Env
+    from ftnet.envs.env import Go1Env
 
     class Exec(Exception):
         pass

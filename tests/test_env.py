@@ -6,8 +6,8 @@ import math
 
 import torch
 
-from ftnet import go1
-from ftnet.observations import POLICY_DIM, POLICY_SLICES
+from ftnet.envs import go1
+from ftnet.envs.layout import POLICY_DIM, POLICY_SLICES
 
 ALL = None
 

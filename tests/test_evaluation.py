@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from ftnet.evaluation import EvalCfg, final_deviation, make_eval_env, recovery_trials
+from ftnet.evaluation.protocols import EvalCfg, final_deviation, make_eval_env, recovery_trials
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -82,7 +82,7 @@ def test_each_trial_breaks_a_calf_of_its_leg(eval_env):
 
 def test_table_command_end_to_end(tmp_path):
     import train
-    from ftnet import eval as ftnet_eval
+    from ftnet.evaluation import table2 as ftnet_eval
 
     logdir = tmp_path / "logs"
     train.main(["--task", "go1_ft_drparam", "--num_envs", "4", "--max_iterations", "2", "--device", "cpu",
@@ -106,13 +106,13 @@ def test_table_command_end_to_end(tmp_path):
     (-3.1, 1.0),
 ])
 def test_heading_hold_command(yaw, expected):
-    from ftnet.evaluation import heading_command
+    from ftnet.evaluation.protocols import heading_command
 
     assert heading_command(torch.tensor([yaw]), 0.5).item() == pytest.approx(expected, abs=1e-5)
 
 
 def test_success_rates_per_failed_leg():
-    from ftnet.evaluation import per_leg
+    from ftnet.evaluation.protocols import per_leg
 
     # worlds 0..7 broke FR, FL, RR, RL, FR, FL, RR, RL; FR succeeded twice, FL never, RR once, RL twice
     ok = torch.tensor([1, 0, 1, 1, 1, 0, 0, 1], dtype=torch.bool)
@@ -120,7 +120,7 @@ def test_success_rates_per_failed_leg():
 
 
 def test_onsets_spread_over_each_legs_trials():
-    from ftnet.evaluation import onset_steps
+    from ftnet.evaluation.protocols import onset_steps
 
     # 8 worlds = 2 trials per leg; onsets at 2.0 s and 2.5 s, dt 0.02 s: steps 100 and 125
     assert onset_steps(8, 2.0, 0.5, 0.02).tolist() == [100] * 4 + [125] * 4
@@ -136,15 +136,15 @@ def test_onsets_spread_over_each_legs_trials():
     (0, 0, 0.0, 100.0),     # no trials: nothing known
 ])
 def test_wilson_interval_by_hand(k, n, lo, hi):
-    from ftnet.evaluation import wilson_interval
+    from ftnet.evaluation.protocols import wilson_interval
 
     got = wilson_interval(k, n)
     assert got[0] == pytest.approx(lo, abs=0.05) and got[1] == pytest.approx(hi, abs=0.05)
 
 
 def test_rates_carry_their_interval_into_the_table():
-    from ftnet.eval import markdown_table
-    from ftnet.evaluation import rate_with_interval
+    from ftnet.evaluation.table2 import markdown_table
+    from ftnet.evaluation.protocols import rate_with_interval
 
     rate, ci = rate_with_interval(torch.tensor([True] * 32 + [False] * 32))
     assert rate == 50.0 and ci == pytest.approx([38.1, 61.9], abs=0.05)
@@ -158,7 +158,7 @@ def test_table_groups_split_table2_from_the_heuristic_benchmark():
     """The paper's two tables: Table II compares policy inputs under FT-Net's reward (ftnet, encnetparam, netparam,
     drparam); the heuristic benchmark compares heuristic terms with FT-Net's policy (ftnet, none, gcpo, acdr).
     go1_ft belongs to both; with a single heuristic variant there is one table."""
-    from ftnet.eval import HEURISTIC_BENCHMARK_TITLE, policy_architecture, table_groups
+    from ftnet.evaluation.table2 import HEURISTIC_BENCHMARK_TITLE, policy_architecture, table_groups
     from ftnet.registry import load_task
 
     names = {"ftnet": "go1_ft", "encnetparam": "go1_ft_encnetparam", "netparam": "go1_ft_netparam",
@@ -195,7 +195,7 @@ def test_a_variant_over_seeds_is_their_mean_with_pooled_intervals_and_spread():
     centre 0.75 + 1.96^2 / 256 = 0.76501, half-width 1.96 sqrt(0.75 * 0.25 / 128 + 1.96^2 / 65536) = 0.07650,
     scale 1 + 1.96^2 / 128 = 1.03001: [66.8, 81.7]. DynR (75 + 100) / 2 = 87.5, FR's 50 %; FD the mean; RR's duty
     the mean 0.25 and its minimum 0; the row walks on 3 feet, the fewest of its seeds."""
-    from ftnet.evaluation import EvalCfg, over_seeds
+    from ftnet.evaluation.protocols import EvalCfg, over_seeds
 
     rows = [_seed_row(1, 100.0, 0.0, 0.0, 3, 0.2), _seed_row(2, 50.0, 100.0, 0.5, 4, 0.4)]
     r = over_seeds(rows, EvalCfg())
@@ -217,8 +217,8 @@ def test_a_variant_over_seeds_is_their_mean_with_pooled_intervals_and_spread():
 
 
 def test_several_seed_row_prints_spread_and_each_seeds_feet():
-    from ftnet.eval import markdown_table
-    from ftnet.evaluation import EvalCfg, over_seeds
+    from ftnet.evaluation.table2 import markdown_table
+    from ftnet.evaluation.protocols import EvalCfg, over_seeds
 
     r = over_seeds([_seed_row(1, 100.0, 0.0, 0.0, 3, 0.2), _seed_row(2, 50.0, 100.0, 0.5, 4, 0.4)], EvalCfg())
     md = markdown_table({"ftnet": r}, "T")
@@ -228,7 +228,7 @@ def test_several_seed_row_prints_spread_and_each_seeds_feet():
 
 
 def test_variant_names_several_trainings():
-    from ftnet.eval import parse_variant
+    from ftnet.evaluation.table2 import parse_variant
 
     assert parse_variant("ftnet=go1_ft:run_a,go1_ft:run_b") == ("ftnet", [("go1_ft", "run_a"), ("go1_ft", "run_b")])
     assert parse_variant("acdr=go1_ft_acdr") == ("acdr", [("go1_ft_acdr", None)])
@@ -253,7 +253,7 @@ def test_checkpoint_seed_from_the_checkpoint_or_its_config(tmp_path):
 def test_seeds_of_an_ftnet_variant_end_to_end(tmp_path):
     """Two trainings of go1_ft (seeds 3 and 4, one iteration each) as one variant, with E_theta's rates beside."""
     import train
-    from ftnet import eval as ftnet_eval
+    from ftnet.evaluation import table2 as ftnet_eval
 
     logdir = tmp_path / "logs"
     for seed in (3, 4):

@@ -1,4 +1,4 @@
-"""Fault kinds beyond the paper (ftnet.faults): locked joints, whole-leg and two-leg losses, intermittent motors,
+"""Fault kinds beyond the paper (ftnet.envs.faults): locked joints, whole-leg and two-leg losses, intermittent motors,
 encoder faults, their sampling in training, against hand-worked numbers."""
 
 from __future__ import annotations
@@ -10,9 +10,10 @@ import pytest
 import torch
 from conftest import torque_at_rest
 
-from ftnet import go1
-from ftnet.faults import NEVER, FaultCfg, FaultSpec, parse_fault, parse_faults, sample_episode_faults
-from ftnet.observations import POLICY_SLICES
+from ftnet.envs import go1
+from ftnet.config import FaultCfg
+from ftnet.envs.faults import NEVER, FaultSpec, parse_fault, parse_faults, sample_episode_faults
+from ftnet.envs.layout import POLICY_SLICES
 
 JP, JV = POLICY_SLICES["joint_pos"], POLICY_SLICES["joint_vel"]
 FR_CALF, RL_THIGH = go1.JOINT_NAMES.index("FR_calf"), go1.JOINT_NAMES.index("RL_thigh")
@@ -22,13 +23,13 @@ FR_CALF, RL_THIGH = go1.JOINT_NAMES.index("FR_calf"), go1.JOINT_NAMES.index("RL_
 def twin_env(ft_task):
     """Two identical worlds (nominal robot, flat ground, no noise, no joint noise at reset): with the same actions
     they move identically, so world 0's faults can be compared with healthy world 1."""
-    from ftnet.evaluation import EvalCfg, make_eval_env
+    from ftnet.evaluation.protocols import EvalCfg, make_eval_env
 
     return make_eval_env(ft_task, 2, "cpu", EvalCfg(joint_noise=0.0))
 
 
 def _start(env, specs_per_world):
-    from ftnet.evaluation import start_trials
+    from ftnet.evaluation.protocols import start_trials
 
     env.faults.set_scripted_worlds(specs_per_world)
     start_trials(env, (0.0, 0.0, 0.0))
@@ -71,7 +72,7 @@ def test_locked_joint_holds_its_onset_angle(twin_env):
 def test_locks_stay_finite_over_many_worlds(ft_task):
     """Every joint locked in some world (worlds cycle over the 12 joints and the four whole legs) under random
     actions for 150 steps: no world's state goes non-finite or explodes (the env's counter)."""
-    from ftnet.evaluation import EvalCfg, make_eval_env, start_trials
+    from ftnet.evaluation.protocols import EvalCfg, make_eval_env, start_trials
 
     env = make_eval_env(ft_task, 32, "cpu", EvalCfg())
     labels = [f"{j}=lock@0.1" for j in go1.JOINT_NAMES] + [f"{leg}_leg=lock@0.1" for leg in go1.LEGS]
@@ -123,7 +124,7 @@ def test_intermittent_motor_cuts_out_and_back(twin_env):
 def test_random_intermittent_switches_at_its_mean_rate(ft_task):
     """intermittent-random0.1: each policy step switches with probability dt / 0.1 s = 0.2; 16 worlds x 250 steps
     give about 0.2 x 16 x 249 = 797 switches (3 standard deviations: +-76)."""
-    from ftnet.evaluation import EvalCfg, make_eval_env
+    from ftnet.evaluation.protocols import EvalCfg, make_eval_env
 
     env = make_eval_env(ft_task, 16, "cpu", EvalCfg())
     _start(env, [list(parse_fault("RL_thigh=intermittent-random0.1"))] * 16)
@@ -245,8 +246,8 @@ def test_zoo_training_steps_draw_no_host_copies(monkeypatch):
     worlds reset and draw new faults inside the step: the kinds' weights were copied to the device once, when the
     env was made (a host-to-device copy would break a CUDA graph's capture); 30 steps run, finite, and draw faults
     of several kinds."""
-    from ftnet import faults
-    from ftnet.env import Go1Env
+    from ftnet.envs import faults
+    from ftnet.envs.env import Go1Env
     from ftnet.registry import load_task
 
     task = load_task("go1_ft_zoo")

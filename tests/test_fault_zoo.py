@@ -7,9 +7,10 @@ import json
 import pytest
 import torch
 
-from ftnet import fault_zoo, go1
-from ftnet.evaluation import EvalCfg
-from ftnet.faults import NEVER
+from ftnet.evaluation import fault_zoo
+from ftnet.envs import go1
+from ftnet.evaluation.protocols import EvalCfg
+from ftnet.envs.faults import NEVER
 
 
 def test_rows_cover_every_kind_and_leg():
@@ -28,7 +29,7 @@ def test_rows_cover_every_kind_and_leg():
 def test_trials_are_laid_out_row_by_row(ft_task):
     """Rows FR_calf=lock and RL_leg=0.0, 3 trials each, onsets spread over 2.0-2.4 s: worlds 0-2 lock the FR calf at
     policy steps 100, 110, 120; worlds 3-5 weaken the RL hip, thigh and calf to 0 at the same steps."""
-    from ftnet.evaluation import make_eval_env
+    from ftnet.evaluation.protocols import make_eval_env
 
     cfg = EvalCfg(onset_spread_s=0.4)
     env = make_eval_env(ft_task, 6, "cpu", cfg)

@@ -10,8 +10,9 @@ import pytest
 import torch
 from conftest import torque_at_rest
 
-from ftnet import go1
-from ftnet.faults import FaultCfg, FaultSpec, parse_fault, sample_faults
+from ftnet.envs import go1
+from ftnet.config import FaultCfg
+from ftnet.envs.faults import FaultSpec, parse_fault, sample_faults
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -112,10 +113,15 @@ def test_constraint_c_holds_a_limp_loaded_calf(ft_flat_env):
      ("FR_calf=intermittent", "unknown motor fault"), ("FR_calf:sensor=stuck", "malformed")],
 )
 def test_bad_fault_specs(text, problem):
-    """Each malformed spec names its problem and lists what is accepted (joints, legs, kinds)."""
+    """Each malformed spec names its problem in one short line and points to --help for the grammar; an unknown
+    target lists the joints and legs."""
     with pytest.raises(ValueError, match=problem) as e:
         parse_fault(text)
-    assert "FR_leg" in str(e.value) and "RL_calf" in str(e.value) and "intermittentP" in str(e.value)
+    msg = str(e.value)
+    assert "--help" in msg and "\n" not in msg and repr(text) in msg
+    assert len(msg) < (260 if "unknown joint" in problem else 140), msg
+    if "unknown joint" in problem:
+        assert "RL_calf" in msg and "FR_leg" in msg
 
 
 def test_fault_spec_parsing():
@@ -135,9 +141,10 @@ def test_fault_spec_parsing():
 @pytest.mark.parametrize("text", ["XX_calf=0.5", "FR_calf=1.5", "FR_calf=0.5@-1", "FR_leg=lok@4",
                                   "FR_calf:enc=bias@4", "FR_calf=intermittent0@4"])
 def test_cli_bad_fault_exits_2(text):
-    """play.py, python -m ftnet.eval's fault zoo and ftnet.sim2sim refuse a malformed --fault with exit 2, before
+    """play.py, python -m ftnet.eval's fault zoo and ftnet.evaluation.sim2sim refuse a malformed --fault with exit 2, before
     loading anything."""
-    for cmd in (["play.py", "--device", "cpu", "--fault"], ["-m", "ftnet.sim2sim", "--export", "nowhere", "--fault"],
-                ["-m", "ftnet.fault_zoo", "--variant", "x=pretrained/go1_ft_acdr", "--out", "nowhere", "--rows"]):
+    for cmd in (["play.py", "--device", "cpu", "--fault"], ["-m", "ftnet.evaluation.sim2sim", "--export", "nowhere", "--fault"],
+                ["-m", "ftnet.evaluation.fault_zoo", "--variant", "x=pretrained/go1_ft_acdr", "--out", "nowhere", "--rows"]):
         r = subprocess.run([sys.executable, *cmd, text], cwd=ROOT, capture_output=True, text=True, timeout=120)
-        assert r.returncode == 2 and "fault" in r.stderr and "FR_leg" in r.stderr, (cmd, r.stderr)
+        assert r.returncode == 2 and "fault" in r.stderr and "--help" in r.stderr, (cmd, r.stderr)
+        assert len([line for line in r.stderr.splitlines() if "fault" in line]) == 1, r.stderr

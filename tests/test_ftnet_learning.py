@@ -17,7 +17,7 @@ sys.path.insert(0, str(ROOT))
 import play  # noqa: E402
 import train  # noqa: E402
 
-from ftnet.models import Adaptor, DeployPolicy, FTNetActor, PrivilegedEncoder  # noqa: E402
+from ftnet.learning.models import Adaptor, DeployPolicy, FTNetActor, PrivilegedEncoder  # noqa: E402
 
 
 def test_latent_shapes_and_the_papers_sizes():
@@ -34,8 +34,8 @@ def test_latent_shapes_and_the_papers_sizes():
 @pytest.fixture(scope="module")
 def ft_runner(ft_task):
     """An FTNetRunner on 8 go1_ft worlds (flat ground for speed), with one collected rollout."""
-    from ftnet.env import Go1Env
-    from ftnet.runner import FTNetRunner
+    from ftnet.envs.env import Go1Env
+    from ftnet.learning.runner import FTNetRunner
 
     cfg = dataclasses.replace(ft_task.env, num_envs=8,
                               terrain=dataclasses.replace(ft_task.env.terrain, kind="flat"))
@@ -212,7 +212,7 @@ def test_play_latent_and_export(ft_run, tmp_path):
 def test_device_logger_keeps_each_worlds_last_episode():
     """3 worlds, reward 1 per step: world 0 ends after 2 steps, world 1 after 3, world 2 never; world 0 ends a
     second, 2-step episode at step 4. Mean of the last finished episodes: returns (2 + 3) / 2, lengths the same."""
-    from ftnet.runner import DeviceLogger
+    from ftnet.learning.runner import DeviceLogger
 
     log = DeviceLogger(log_dir=None, cfg={"algorithm": {}, "num_steps_per_env": 24}, env_cfg={}, num_envs=3,
                        is_distributed=False, gpu_world_size=1, gpu_global_rank=0, device="cpu")
@@ -226,7 +226,7 @@ def test_device_logger_keeps_each_worlds_last_episode():
 
 
 def test_policy_only_checkpoint_acts_like_the_full_one(ft_run, ft_flat_env, ft_task, tmp_path):
-    from ftnet.runner import load_policy, policy_checkpoint
+    from ftnet.learning.runner import load_policy, policy_checkpoint
 
     full = ft_run / "model_1.pt"
     slim = policy_checkpoint(full, tmp_path / "slim" / "model_1.pt")
@@ -247,7 +247,7 @@ def test_policy_only_checkpoint_acts_like_the_full_one(ft_run, ft_flat_env, ft_t
 def test_critic_warmup_moves_the_critic_alone_then_the_actor(ft_run, tmp_path):
     """train.py --critic_warmup 1 on an actor-only checkpoint, 2 iterations: after the first the actor (pi, std,
     E_theta, E_phi) is bit-identical to the loaded one and the fresh critic has moved; the second moves the actor."""
-    from ftnet.runner import policy_checkpoint
+    from ftnet.learning.runner import policy_checkpoint
 
     actor_only = policy_checkpoint(ft_run / "model_1.pt", tmp_path / "actor" / "model_1.pt", critic=False)
     d = train.main(["--task", "go1_ft", "--num_envs", "4", "--device", "cpu", "--logdir", str(tmp_path),
@@ -276,7 +276,7 @@ def test_sync_free_gaussian_draws_torch_normals_actions_bit_for_bit():
     from rsl_rl.modules.distribution import GaussianDistribution
 
     from ftnet.capture import _Recorder
-    from ftnet.models import SyncFreeGaussian
+    from ftnet.learning.models import SyncFreeGaussian
 
     mean = torch.randn(64, 12)
     draws = []
@@ -297,30 +297,13 @@ def test_sync_free_gaussian_draws_torch_normals_actions_bit_for_bit():
         g.sample()
 
 
-def test_latent_shift_is_zero_for_an_encoder_blind_to_mu(ft_run, tmp_path):
-    """scripts/latent_shift.py: an E_theta whose first layer ignores mu (zero weights) maps every fault to the
-    healthy latent (all shifts 0); the checkpoint's own E_theta sees each of the 16 scripted faults (> 0)."""
-    from conftest import load_script
-
-    mod = load_script("latent_shift")
-    seen = mod.latent_shifts("go1_ft", str(ft_run / "model_1.pt"))
-    assert len(seen["shift"]) == 16 and min(seen["shift"].values()) > 0
-    ckpt = torch.load(ft_run / "model_1.pt", weights_only=False)
-    first = min((k for k in ckpt["actor_state_dict"] if k.startswith("encoder.") and k.endswith("weight")),
-                key=lambda k: [int(p) if p.isdigit() else 0 for p in k.split(".")])
-    ckpt["actor_state_dict"][first] = torch.zeros_like(ckpt["actor_state_dict"][first])
-    torch.save(ckpt, tmp_path / "model_1.pt")
-    blind = mod.latent_shifts("go1_ft", str(tmp_path / "model_1.pt"))
-    assert max(blind["shift"].values()) == 0.0
-
-
 def test_reward_rates_agree_with_the_env_episode_sums(ft_run):
-    """scripts/reward_rates.py: with no episode ended, its per-term rates are the env's own per-episode sums over
+    """scripts/heuristics/reward_rates.py: with no episode ended, its per-term rates are the env's own per-episode sums over
     the robot time (4 worlds x 12 steps x dt), healthy and faulted steps together; the objective PPO gets (the total
     clipped at zero per step) is never below the terms' unclipped sum."""
     from conftest import load_script
 
-    mod = load_script("reward_rates")
+    mod = load_script("heuristics/reward_rates")
     out, env = mod.rollout("go1_ft", str(ft_run / "model_1.pt"), worlds=4, steps=12, warmup=0)
     assert out["falls_per_min"]["all"] == 0.0 and int(env.episode_length_buf.min()) == 12  # no world was reset
     expected = env.reward_manager.episode_sums.sum(0) / (4 * 12 * env.dt)
@@ -342,7 +325,7 @@ def test_reward_rates_agree_with_the_env_episode_sums(ft_run):
 def test_adaptor_phase_draws_faults_from_its_own_distribution(tmp_path, monkeypatch):
     """--adaptor_fault: the adaptor phase's rollouts draw from its FaultCfg (here every world a severe fault,
     alpha < s_thres = 0.1 by Eq. 8's severe branch, present from t = 0) and the env gets its own back after."""
-    from ftnet.runner import FTNetRunner
+    from ftnet.learning.runner import FTNetRunner
 
     seen = {}
     original = FTNetRunner._adaptor_iterations
@@ -370,7 +353,7 @@ def test_adaptor_phase_draws_faults_from_its_own_distribution(tmp_path, monkeypa
 def test_roa_weight_ramps_in_as_configured():
     """lambda(it) = roa_lambda * clip((it - a) / (b - a), 0, 1): with lambda 2 and ramp (200, 1000),
     0 up to iteration 200, 1 at 600, 2 from 1000 on."""
-    from ftnet.runner import FTNetPPO
+    from ftnet.learning.runner import FTNetPPO
 
     alg = FTNetPPO.__new__(FTNetPPO)
     alg.roa_lambda, alg.roa_ramp = 2.0, (200, 1000)
@@ -386,7 +369,7 @@ def test_roa_pulls_e_theta_towards_a_frozen_e_phi(ft_flat_train_env, ft_task):
     large lambda, ||E_theta(mu) - E_phi(h)|| over the rollout falls, E_phi's weights do not move (stop-gradient),
     and the term is logged as Loss/roa; with lambda 0 the update is FT-Net's."""
     from ftnet.registry import load_task
-    from ftnet.runner import FTNetRunner
+    from ftnet.learning.runner import FTNetRunner
 
     roa = load_task("go1_ft_roa").train
     assert roa.adaptor.roa_lambda == 1.0 and roa.cuda_graph_ppo
@@ -424,8 +407,8 @@ def test_roa_pulls_e_theta_towards_a_frozen_e_phi(ft_flat_train_env, ft_task):
 def test_the_runner_ramps_the_heuristic_terms_in_by_iteration(ft_task):
     """RewardsCfg.heuristic_ramp (0, 4): the first rollout at iteration 0 (factor 0), then after each PPO update the
     next iteration's factor: 0.25 after one, 0.5 after two; the update is rsl-rl's own again afterwards."""
-    from ftnet.env import Go1Env
-    from ftnet.runner import FTNetRunner
+    from ftnet.envs.env import Go1Env
+    from ftnet.learning.runner import FTNetRunner
 
     rewards = dataclasses.replace(ft_task.env.rewards, heuristic_ramp=(0, 4))
     env = Go1Env(dataclasses.replace(ft_task.env, num_envs=4, rewards=rewards,

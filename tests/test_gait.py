@@ -1,4 +1,4 @@
-"""Gait measurements (ftnet.gait, ftnet.evaluation.healthy_gait) against hand-made contact sequences and a scripted
+"""Gait measurements (ftnet.envs.gait, ftnet.evaluation.protocols.healthy_gait) against hand-made contact sequences and a scripted
 robot that holds one foot up."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import math
 import pytest
 import torch
 
-from ftnet.gait import LOG_KEYS, GaitCounter, feet_in_use
+from ftnet.envs.gait import LOG_KEYS, GaitCounter, feet_in_use
 
 
 def trot(k: int) -> list[bool]:
@@ -52,7 +52,7 @@ def test_foot_offsets_in_the_heading_frame():
     """A robot heading along +y (yaw pi/2) with a foot 0.2 m further along +y and 0.1 m along -x than its COM: that
     foot is 0.2 m ahead and 0.1 m to the left (-x is the robot's left when it faces +y); the COM's height does not
     matter."""
-    from ftnet.gait import foot_offsets
+    from ftnet.envs.gait import foot_offsets
 
     yaw = math.pi / 2
     quat = torch.tensor([[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]])
@@ -100,7 +100,7 @@ def _tripod_action(n: int) -> torch.Tensor:
 def test_healthy_gait_reports_a_held_up_foot(flat_task):
     """A scripted robot standing on three feet: RR's duty factor 0, the others in contact throughout, three feet in
     use; holding the default pose instead, all four."""
-    from ftnet.evaluation import EvalCfg, healthy_gait, make_eval_env
+    from ftnet.evaluation.protocols import EvalCfg, healthy_gait, make_eval_env
 
     cfg = EvalCfg()
     env = make_eval_env(flat_task, 2, "cpu", cfg)

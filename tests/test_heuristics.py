@@ -10,8 +10,8 @@ import mujoco
 import pytest
 import torch
 
-from ftnet import go1
-from ftnet import heuristics as H
+from ftnet.envs import go1
+from ftnet.envs import heuristics as H
 from ftnet.config import HEURISTIC_WEIGHTS
 
 RECT = torch.tensor([[[0.2, -0.1, 0.0], [0.2, 0.1, 0.0], [-0.2, -0.1, 0.0], [-0.2, 0.1, 0.0]]])  # FR FL RR RL
@@ -169,8 +169,8 @@ def test_a_reset_world_starts_from_its_new_state(ft_task, recorded):
     (geom_xpos minus the radius), the COP of no contact (their mean), the COM velocity (subtree_linvel) and a zero
     COM acceleration; the next step's finite differences and the ZMP are then those of a robot, not of a jump from
     the world's old place (before the fix: 652 m/s, 32,600 m/s^2 and a ZMP 133 m away). Eager and recorded."""
-    from ftnet.env import Go1Env
-    from ftnet.rewards import zmp_com_distance
+    from ftnet.envs.env import Go1Env
+    from ftnet.envs.rewards import zmp_com_distance
 
     cfg = dataclasses.replace(
         ft_task.env, num_envs=3, terrain=dataclasses.replace(ft_task.env.terrain, kind="flat"),

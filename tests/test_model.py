@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import mujoco
-import numpy as np
 import pytest
 import torch
 
-from ftnet import go1
+from ftnet.envs import go1
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from PIL import Image
 
-from ftnet.plots import _falls, _onsets, gait_plot, learning_curve_plot, velocity_plot
+from ftnet.evaluation.plots import _falls, _onsets, gait_plot, learning_curve_plot, velocity_plot
 
 
 def records():
@@ -41,6 +41,19 @@ def test_pngs_written(tmp_path):
         assert w > 400 and h > 100
 
 
+def test_gait_plot_says_what_its_marks_mean():
+    """The legend names the bars (a foot on the ground) and, where the record has them, the failure and the fall."""
+    from ftnet.evaluation.plots import gait_figure
+
+    recs = records()
+    labels = lambda fig: [t.get_text() for t in fig.axes[0].get_legend().get_texts()]  # noqa: E731
+    assert labels(gait_figure(recs)) == ["foot on the ground", "motor failure"]
+    recs[59]["terminated"] = True
+    assert labels(gait_figure(recs)) == ["foot on the ground", "motor failure", "fell (world reset)"]
+    healthy = [{**r, "alpha": [1.0] * 12} for r in records()]
+    assert labels(gait_figure(healthy)) == ["foot on the ground"]
+
+
 def test_learning_curve_png_has_a_panel_per_tag(tmp_path):
     curve = {"Train/mean_reward": [[i, 0.1 * i] for i in range(10)],
              "Loss/adaptor": [[i, 1.0 / (i + 1)] for i in range(10)]}
@@ -50,14 +63,14 @@ def test_learning_curve_png_has_a_panel_per_tag(tmp_path):
 
 
 def test_plot_curves_puts_runs_on_samples_and_leaves_the_resume_restart_out(tmp_path):
-    """scripts/plot_curves.py: x is env steps (iteration x worlds x 24), and the episode statistics of the
+    """ftnet.evaluation.plot_curves: x is env steps (iteration x worlds x 24), and the episode statistics of the
     resume_gap iterations after a chunk boundary are left out (NaN), other tags kept."""
     import json
     import math
 
-    from conftest import load_script
 
-    mod = load_script("plot_curves")
+    from ftnet.evaluation import plot_curves as mod
+
     # two chunks, iterations 0-3 and 4-9 (resumed at 4), 1000 worlds x go1_ft's 24 steps: 24,000 per iteration
     result = {"task": "go1_ft", "num_envs": 1000, "chunks": [{"iterations": 4, "last_iteration": 3}, {"iterations": 6, "last_iteration": 9}],
               "learning_curve": {"Train/mean_reward": [[i, float(i)] for i in range(10)],
@@ -73,12 +86,12 @@ def test_plot_curves_puts_runs_on_samples_and_leaves_the_resume_restart_out(tmp_
 
 
 def test_collect_result_writes_json_that_reads_back_the_same():
-    """scripts/collect_result.py's compact layout (one line per learning-curve tag) is still plain JSON."""
+    """ftnet.evaluation.collect_result's compact layout (one line per learning-curve tag) is still plain JSON."""
     import json
 
-    from conftest import load_script
 
-    mod = load_script("collect_result")
+    from ftnet.evaluation import collect_result as mod
+
     out = {"task": "go1_ft", "chunks": [{"run": "a", "iterations": 2}], "play": None,
            "learning_curve": {"Train/mean_reward": [[0, 1.5], [1, 2.25]], "Loss/value": [[0, -0.5]]}}
     text = mod.dumps(out)
@@ -87,13 +100,13 @@ def test_collect_result_writes_json_that_reads_back_the_same():
 
 
 def test_fault_contacts_counts_windows_by_hand_and_stops_at_the_fall():
-    """scripts/fault_contacts.py on a hand-made play record at 50 Hz (t = k / 50): FR_calf fails at 2 s, the episode
+    """scripts/heuristics/fault_contacts.py on a hand-made play record at 50 Hz (t = k / 50): FR_calf fails at 2 s, the episode
     ends at 3.5 s. Before the onset FR, FL, RL touch at every step and RR never; in [2, 3) s FR is up and RR
     touches at k = 120 and 121 (2 of 50 steps); from 3 s FR touches at even k (k = 150..174: 13 of 25 steps).
     Records after the end (a new episode, all feet down) must not count."""
     from conftest import load_script
 
-    mod = load_script("fault_contacts")
+    mod = load_script("heuristics/fault_contacts")
     recs = []
     for k in range(1, 201):
         t = k / 50

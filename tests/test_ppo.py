@@ -1,6 +1,6 @@
 """GraphPPO's own step: the same PPO as rsl-rl's on a fixed rollout, and the adaptive learning-rate rule by hand.
 
-On the CPU the step runs eagerly; on CUDA the same step is what the graph records (``ftnet.ppo``)."""
+On the CPU the step runs eagerly; on CUDA the same step is what the graph records (``ftnet.learning.ppo``)."""
 
 import dataclasses
 
@@ -9,8 +9,8 @@ import torch
 
 from rsl_rl.algorithms import PPO
 
-from ftnet.bench import ppo_on_fixed_rollout
-from ftnet.ppo import GraphPPO
+from ftnet.perf.ppo_only import ppo_on_fixed_rollout
+from ftnet.learning.ppo import GraphPPO
 from ftnet.registry import load_task
 
 
@@ -88,7 +88,7 @@ def test_step_has_no_host_read_or_data_dependent_shape():
     """What a CUDA graph cannot hold, checked on the CPU: rsl-rl's MLP actor on the trivial env. The GPU capture
     failed on action sampling (torch.normal reads std.min() on the host inside its kernel), which this recorder
     did not see until it learnt to refuse that op: with rsl-rl's GaussianDistribution instead of
-    ftnet.models.SyncFreeGaussian it fails now."""
+    ftnet.learning.models.SyncFreeGaussian it fails now."""
     names = _record_step(_algorithm(True, 0.01))
     assert any("fused_adam" in n for n in names) and any("addmm" in n for n in names)
 
@@ -98,7 +98,7 @@ def test_ftnet_step_has_no_host_read_or_data_dependent_shape(ft_flat_train_env, 
     go1_ft rollout."""
     import dataclasses
 
-    from ftnet.runner import FTNetRunner
+    from ftnet.learning.runner import FTNetRunner
 
     train = dataclasses.replace(ft_task.train, cuda_graph_ppo=True)
     runner = FTNetRunner(ft_flat_train_env, train.to_rsl_rl(), log_dir=None, device="cpu", task_name="go1_ft")
@@ -155,9 +155,9 @@ def test_go1_ft_rollout_step_has_no_host_read(ft_flat_train_env, ft_task):
     """The issue's "no host synchronisation in the rollout loop", checked on the CPU: one rollout step of go1_ft
     training (FTNetPPO's act with rsl-rl's storage, the eager env.step with physics, faults, rewards and a
     time-out reset, the transition stored, the device logger) under the recorder that refuses host reads and
-    data-dependent shapes. Before ftnet.models.SyncFreeGaussian, act failed it (torch.normal's std check)."""
+    data-dependent shapes. Before ftnet.learning.models.SyncFreeGaussian, act failed it (torch.normal's std check)."""
     from ftnet.capture import _Recorder
-    from ftnet.runner import FTNetRunner
+    from ftnet.learning.runner import FTNetRunner
 
     env = ft_flat_train_env
     runner = FTNetRunner(env, ft_task.train.to_rsl_rl(), log_dir=None, device="cpu", task_name="go1_ft")

@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 import torch
 
-from ftnet import go1
-from ftnet.faults import FaultSpec
-from ftnet.observations import PRIVILEGED_DIM, PRIVILEGED_SLICES
+from ftnet.envs import go1
+from ftnet.envs.faults import FaultSpec
+from ftnet.envs.layout import PRIVILEGED_DIM, PRIVILEGED_SLICES
 
 
 def test_privileged_group_layout(ft_flat_env):

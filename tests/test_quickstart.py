@@ -31,7 +31,7 @@ def shrink(cmd: str, out: Path) -> list[str]:
 
 def test_readme_quickstart_runs(tmp_path):
     cmds = quickstart_commands()
-    assert len(cmds) >= 3 and any("play.py" in c for c in cmds) and any("ftnet.eval" in c for c in cmds)
+    assert len(cmds) >= 3 and any("play.py" in c for c in cmds) and any("ftnet.eval " in c for c in cmds)
     for cmd in cmds:
         args = shrink(cmd, tmp_path)
         r = subprocess.run(args, cwd=ROOT, capture_output=True, text=True, timeout=600)

@@ -9,9 +9,9 @@ from types import SimpleNamespace
 import pytest
 import torch
 
-from ftnet import rewards
+from ftnet.envs import rewards
 from ftnet.config import RewardsCfg, TABLE_I_WEIGHTS
-from ftnet.env import Go1Env
+from ftnet.envs.env import Go1Env
 
 
 def state(**kw):

@@ -1,4 +1,4 @@
-"""The recorded rollout (ftnet.rollout) trains exactly as rsl-rl's loop does, on the CPU stand-in of the graph.
+"""The recorded rollout (ftnet.learning.rollout) trains exactly as rsl-rl's loop does, on the CPU stand-in of the graph.
 
 On the CPU the recording replays the same aten ops (and warp's physics in its place) on the same tensors, with the
 same generators, so a training with it must be bit-for-bit the training without it; on a card the bench counts
@@ -14,10 +14,10 @@ import pytest
 import torch
 
 from ftnet import capture
-from ftnet.env import Go1Env
+from ftnet.envs.env import Go1Env
 from ftnet.registry import load_task
-from ftnet.rollout import RecordedRollout, compare_recorded_rollout
-from ftnet.runner import FTNetRunner
+from ftnet.learning.rollout import RecordedRollout, compare_recorded_rollout
+from ftnet.learning.runner import FTNetRunner
 
 
 def _runner(recorded: bool, log_dir=None, task_name: str = "go1_ft", **train):

@@ -1,6 +1,7 @@
-"""scripts/screen.py: the study's rows and the resume arithmetic of its chunks, against hand-worked numbers."""
+"""ftnet.evaluation.screen: the study's rows and the resume arithmetic of its chunks, against hand-worked numbers."""
 
 from __future__ import annotations
+
 
 from types import SimpleNamespace
 
@@ -9,9 +10,9 @@ import pytest
 
 @pytest.fixture(scope="module")
 def screen():
-    from conftest import load_script
+    from ftnet.evaluation import screen
 
-    return load_script("screen")
+    return screen
 
 
 def test_share_rows_follow_the_papers_rule(screen):
@@ -53,9 +54,8 @@ def test_chunks_resume_towards_the_iteration_budget(screen, tmp_path):
 def test_table_joins_training_and_evaluation():
     """Two seeds of one row: the row's means are the seeds' means (SsR 100 and 90 -> 95), the weakest leg's FTL is
     listed per seed, and a run without an evaluation is left out."""
-    from conftest import load_script
+    from ftnet.evaluation import screen_table as table
 
-    table = load_script("screen_table")
     legs = ("FR", "FL", "RR", "RL")
 
     def ev(ssr, ftl_fr):
@@ -79,9 +79,8 @@ def test_table_joins_training_and_evaluation():
 def test_table_reads_encoder_rates_from_a_with_encoder_evaluation():
     """One evaluation with --with_encoder: E_theta's rates from each variant's ``encoder`` (SsR 100 -> the row's
     E_theta column), its gait unknown ('-')."""
-    from conftest import load_script
+    from ftnet.evaluation import screen_table as table
 
-    table = load_script("screen_table")
     legs = ("FR", "FL", "RR", "RL")
     per = {k: dict.fromkeys(legs, 100.0) for k in ("SsR", "DynR", "FTL")}
     ada = {"SsR": 90.0, "DynR": 80.0, "FTL": 70.0, "FD_0.3": 0.2, "FD_0.1": 0.3, "per_leg": per,
@@ -96,12 +95,12 @@ def test_table_reads_encoder_rates_from_a_with_encoder_evaluation():
 
 
 def test_the_prediction_compares_the_best_gait_of_each_kind():
-    """scripts/screen_prediction.py: a row predicts a lifted foot when the best foot-lifting gait outscores the best
+    """scripts/heuristics/screen_prediction.py: a row predicts a lifted foot when the best foot-lifting gait outscores the best
     four-foot one (hand-made scores); every row's objective has its task's weights with the row's on top, clipped at
     zero except under go1_ft_paper_noclip."""
     from conftest import load_script
 
-    pred = load_script("screen_prediction")
+    pred = load_script("heuristics/screen_prediction")
 
     def gait(feet, a, b):
         return {"feet_in_use": feet, "objective_per_s": {"a": {"all": a}, "b": {"all": b}}}

@@ -8,14 +8,14 @@ import mujoco
 import pytest
 import torch
 
-from ftnet.faults import FaultSpec
-from ftnet.sim2sim import Sim2Sim, main
+from ftnet.envs.faults import FaultSpec
+from ftnet.evaluation.sim2sim import Sim2Sim, main
 
 
 @pytest.fixture(scope="module")
 def exported(ft_task, tmp_path_factory):
-    from ftnet.env import Go1Env
-    from ftnet.runner import FTNetRunner
+    from ftnet.envs.env import Go1Env
+    from ftnet.learning.runner import FTNetRunner
 
     cfg = dataclasses.replace(ft_task.env, num_envs=2, terrain=dataclasses.replace(ft_task.env.terrain, kind="flat"),
                               observations=dataclasses.replace(ft_task.env.observations, add_noise=False))
@@ -67,7 +67,7 @@ def test_cli_trials(exported, tmp_path):
     _, d = exported
     out = main(["--export", str(d), "--trials", "1", "--json", str(tmp_path / "s.json")])
     assert 0.0 <= out["SsR"] <= 100.0 and 0.0 <= out["FTL"] <= 100.0 and out["trials"] == 1
-    assert out["terrain"] == "flat"  # ftnet.eval's ground by default, so that the rates compare
+    assert out["terrain"] == "flat"  # ftnet.evaluation.table2's ground by default, so that the rates compare
 
 
 def test_ground_is_the_evaluations_unless_asked(exported):
@@ -87,7 +87,7 @@ def test_fault_kinds_beyond_the_paper_in_c(exported, ft_task):
     """In MuJoCo C, as in the env: the FR calf locked at 0.1 s (policy step 5) is held within 0.02 rad of its angle
     then, with range q +- 1 mrad, the stiff limit and no motor torque; a stuck encoder reads its onset angle (o_t's
     scaled position) and velocity 0 from step 5 on while the joint moves."""
-    from ftnet.faults import parse_fault
+    from ftnet.envs.faults import parse_fault
 
     _, d = exported
     flat = dataclasses.replace(ft_task, env=dataclasses.replace(

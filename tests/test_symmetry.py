@@ -1,14 +1,14 @@
-"""Mirror symmetry (ftnet.symmetry): a mirrored physical state gives the mirrored observations, and hand cases."""
+"""Mirror symmetry (ftnet.envs.symmetry): a mirrored physical state gives the mirrored observations, and hand cases."""
 
 import math
 
 import pytest
 import torch
 
-from ftnet import go1
-from ftnet.symmetry import (AXIAL, POLAR, augment, mirror_critic_obs, mirror_feet, mirror_height_map,
+from ftnet.envs import go1
+from ftnet.envs.symmetry import (AXIAL, POLAR, augment, mirror_critic_obs, mirror_feet, mirror_height_map,
                             mirror_joints, mirror_observations, mirror_policy_obs, mirror_privileged)
-from ftnet.terrain import height_map_points
+from ftnet.envs.terrain import height_map_points
 
 
 def test_joint_mirror_by_hand():
@@ -109,7 +109,7 @@ def test_go1_ft_sym_trains_on_mirrored_mini_batches(tmp_path):
     from ftnet.registry import load_task
 
     cfg = load_task("go1_ft_sym").train.to_rsl_rl()["algorithm"]["symmetry_cfg"]
-    assert cfg["use_data_augmentation"] and cfg["data_augmentation_func"] == "ftnet.symmetry:augment"
+    assert cfg["use_data_augmentation"] and cfg["data_augmentation_func"] == "ftnet.envs.symmetry:augment"
     assert "symmetry_cfg" not in load_task("go1_ft").train.to_rsl_rl()["algorithm"]  # the paper's tasks: off
     d = train.main(["--task", "go1_ft_sym", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu",
                     "--adaptor_iterations", "0", "--logdir", str(tmp_path), "--run_name", "sym"])

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import torch
 
-from ftnet.terrain import Terrain, TerrainCfg, height_map, height_map_points
+from ftnet.config import TerrainCfg
+from ftnet.envs.terrain import Terrain, height_map, height_map_points
 
 
 def test_height_map_grid():
@@ -81,7 +82,7 @@ def test_evaluation_terrains(kind):
 
 
 def test_spawn_follows_terrain_and_border_ends_episode(ft_task):
-    from ftnet.env import Go1Env
+    from ftnet.envs.env import Go1Env
 
     cfg = dataclasses.replace(ft_task.env, num_envs=4, terrain=dataclasses.replace(
         ft_task.env.terrain, kind="steps", size=(10.0, 10.0), step_height=0.1, step_width=0.5))
@@ -98,7 +99,7 @@ def test_spawn_follows_terrain_and_border_ends_episode(ft_task):
 
 
 def test_contact_overflow_is_reported(ft_task):
-    from ftnet.env import Go1Env
+    from ftnet.envs.env import Go1Env
 
     cfg = dataclasses.replace(ft_task.env, num_envs=2, sim=dataclasses.replace(ft_task.env.sim, nconmax=1))
     env = Go1Env(cfg, "cpu")
@@ -107,7 +108,7 @@ def test_contact_overflow_is_reported(ft_task):
         _, _, _, extras = env.step(torch.zeros(2, 12))
     assert float(extras["log"]["Sim/overflow_worlds"]) == 2.0
     # a world whose solver only stopped at its iteration limit is not a buffer overflow; a narrowphase one is
-    from ftnet.sim import SOLVER_LIMITS
+    from ftnet.envs.sim import SOLVER_LIMITS
     import mujoco_warp as mjw
 
     env.sim.overflow.copy_(torch.tensor([SOLVER_LIMITS, int(mjw.OverflowType.NARROWPHASE)], dtype=torch.int32))

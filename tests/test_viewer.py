@@ -3,6 +3,7 @@ browser viewer driven by a real headless Chromium."""
 
 from __future__ import annotations
 
+import json
 import os
 import threading
 import time
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 import torch
 
-from ftnet import go1
+from ftnet.envs import go1
 
 FR_CALF = go1.JOINT_NAMES.index("FR_calf")
 
@@ -63,7 +64,7 @@ def test_reset_restores_the_start(session):
     s = session
     s.reset()
     q0, v0 = s.world_state()
-    from ftnet.faults import FaultSpec
+    from ftnet.envs.faults import FaultSpec
 
     s.set_fault(FaultSpec(FR_CALF, kind="lock"))
     s.set_fault(FaultSpec(3, kind="enc_bias", value=0.3))
@@ -113,9 +114,8 @@ def test_leg_readout_labels_by_hand():
     """The leg readout's labels: every motor at 1 or above -> none (0); a motor below 0.5 -> its leg (FR_calf,
     joint 2 -> FR = 1; RL_hip, joint 9 -> RL = 4); the weakest at 0.7 -> left out (-1). A failure's length counts
     consecutive failed steps and starts again after a healthy one."""
-    from conftest import load_script
+    from ftnet.evaluation import fit_reestablish as fit
 
-    fit = load_script("fit_reestablish")
     healthy = torch.ones(12)
     fr_calf, rl_hip, mild = healthy.clone(), healthy.clone(), healthy.clone()
     fr_calf[2], rl_hip[9], mild[4] = 0.3, 0.05, 0.7
@@ -148,7 +148,9 @@ def test_native_viewer_without_a_display_exits_2(tmp_path):
 def test_browser_viewer_in_chromium(session, tmp_path):
     """A real headless Chromium opens the viewer: the page loads the panel, the scene holds the robot's 18 geoms
     (trunk, head, and hip, thigh, calf, foot of each leg), a click on the first motor's "fail" (FR_hip) sets that
-    motor's alpha to 0 in the running simulation, and a screenshot of the page is not blank."""
+    motor's alpha to 0 in the running simulation, and a screenshot of the page is not blank. At a laptop's window
+    (1400 x 900) the joint table takes one line per joint and every control's tab and leg folder is in view
+    without scrolling."""
     from ftnet.viewer.headless import Browser, chromium_binary, free_port
 
     if chromium_binary() is None:
@@ -168,6 +170,21 @@ def test_browser_viewer_in_chromium(session, tmp_path):
         browser.goto(viewer.url())
         browser.wait_for("Array.from(document.querySelectorAll('button')).some(b => b.innerText === 'fail')", 60)
         assert browser.wait_for("document.querySelector('canvas') !== null", 30)
+        assert browser.wait_for("Array.from(document.querySelectorAll('td')).some(e => e.innerText === 'RL_calf')", 30)
+        rows = browser.js("JSON.stringify(Array.from(document.querySelectorAll('tr'))"
+                          ".map(r => r.getBoundingClientRect().height))")
+        rows = json.loads(rows)
+        assert len(rows) == 13 and max(rows) - min(rows) < 1.0 and max(rows) < 30, rows  # header + 12 joints
+        bottom = browser.js("window.innerHeight")
+        tabs = json.loads(browser.js("JSON.stringify(Array.from(document.querySelectorAll('[role=tab]'))"
+                                     ".map(t => [t.innerText, t.getBoundingClientRect().bottom]))"))
+        assert [t for t, _ in tabs] == ["Motors (alpha, Eq. 7)", "Command", "Run", "Other faults"]
+        assert all(0 < b <= bottom for _, b in tabs), (tabs, bottom)
+        legs = json.loads(browser.js("JSON.stringify(Array.from(document.querySelectorAll('.mantine-Paper-root'))"
+                                     ".filter(e => ['FR', 'FL', 'RR', 'RL'].includes(e.innerText))"
+                                     ".map(e => [e.innerText, e.getBoundingClientRect().top]))"))
+        assert {leg for leg, _ in legs} == {"FR", "FL", "RR", "RL"} and all(0 < top < bottom for _, top in legs), \
+            (legs, bottom)
         assert session.env.motor_strength[0, 0] == 1.0
         browser.js("Array.from(document.querySelectorAll('button')).find(b => b.innerText === 'fail').click()")
         deadline = time.time() + 20

@@ -136,8 +136,8 @@ class PersistentState:
 
 
 DIFF_TOL = 1e-3
-"""The checks of a recording against the eager code on a card (``ftnet.bench.compare_captured_step``,
-``ftnet.rollout.compare_recorded_rollout``): a world differs where an observation moves by more than this, or its
+"""The checks of a recording against the eager code on a card (``ftnet.perf.checks.compare_captured_step``,
+``ftnet.learning.rollout.compare_recorded_rollout``): a world differs where an observation moves by more than this, or its
 reward by more than this fraction of the largest reward."""
 
 _CPU_RECORDINGS: list["_Recorder"] = []
@@ -147,7 +147,7 @@ _CPU_RECORDINGS: list["_Recorder"] = []
 def external(fn: Callable[[], None]) -> None:
     """Run ``fn``, work that is not torch's (warp's physics kernels), as part of the step being recorded on the CPU:
     the stand-in replays it in its place among the aten ops (an entry with no result to refill). A CUDA graph
-    captures such kernels itself when they are launched on the capturing stream (:meth:`ftnet.sim.Sim.step`).
+    captures such kernels itself when they are launched on the capturing stream (:meth:`ftnet.envs.sim.Sim.step`).
     Outside a CPU recording it just runs."""
     if _CPU_RECORDINGS:
         _CPU_RECORDINGS[-1].ops.append((fn, (), {}, None))

@@ -26,8 +26,8 @@ CPU_DEFAULT_NUM_ENVS = 16
 
 def reward_overrides(specs: list[str]) -> dict[str, float]:
     """``--reward`` values, ``["TERM=WEIGHT", ...]`` -> {TERM: WEIGHT}; each TERM a registered reward term of
-    :mod:`ftnet.rewards` (else exit 2)."""
-    from ftnet.rewards import TERMS
+    :mod:`ftnet.envs.rewards` (else exit 2)."""
+    from ftnet.envs.rewards import TERMS
 
     out = {}
     for spec in specs:
@@ -155,6 +155,20 @@ def list_runs(exp_dir: Path) -> list[Path]:
     return sorted(p for p in exp_dir.iterdir() if p.is_dir() and list(p.glob("model_*.pt")))
 
 
+def looks_like_path(text: str) -> bool:
+    """Whether a --load_run / --variant value is meant as a directory (it names one: a separator, or . / ..), not
+    a run name."""
+    return "/" in text or os.sep in text or text.startswith(".")
+
+
+def fail_missing_path(text: str) -> "NoReturn":  # noqa: F821
+    """Exit 2: the directory ``text`` does not exist; list what its parent holds (e.g. pretrained/'s policies)."""
+    parent = Path(text).parent
+    held = sorted(d.name for d in parent.iterdir() if d.is_dir()) if parent.is_dir() else []
+    fail(f"{text} does not exist" + (f"; {parent}/ holds: {', '.join(held)}" if held else
+                                      f" (nor does {parent})" if str(parent) not in ("", ".") else ""))
+
+
 def resolve_run(load_run: str | None, exp_dir: Path) -> Path:
     """A run directory from a run name, a path, or 'latest' (the default)."""
     runs = list_runs(exp_dir)
@@ -165,6 +179,8 @@ def resolve_run(load_run: str | None, exp_dir: Path) -> Path:
     path = Path(load_run)
     if path.is_dir():
         return path
+    if looks_like_path(load_run):
+        fail_missing_path(load_run)
     matches = [r for r in runs if r.name == load_run or r.name.endswith("_" + load_run)]
     if len(matches) >= 1:
         return matches[-1]
@@ -219,6 +235,8 @@ def task_and_checkpoint(task_name: str | None, load_run: str | None, logdir: str
     ``logdir`` (the task's experiment), or a directory such as ``pretrained/go1_ft``; given a directory and no
     ``task_name``, the task is the one its checkpoint was trained on. A task that does not match the checkpoint's
     is refused later, when the checkpoint is loaded (exit 2)."""
+    if load_run is not None and looks_like_path(load_run) and not Path(load_run).is_dir():
+        fail_missing_path(load_run)
     if task_name is None and load_run is not None and Path(load_run).is_dir():
         ckpt = resolve_checkpoint(Path(load_run), checkpoint)
         trained_on = checkpoint_task(ckpt)
@@ -242,17 +260,54 @@ def command_line(program: str, argv: list[str] | None = None) -> str:
     return shlex.join([*program.split(), *(sys.argv[1:] if argv is None else argv)])
 
 
-def write_json(path: str | None, out: dict) -> None:
-    """Write a script's figures to ``path`` (its ``--json``), if one was given."""
+def write_json(path: str | None, out: dict, say: bool = True) -> None:
+    """Write a script's figures to ``path`` (its ``--json``), if one was given, and say where (``say``)."""
     if path:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         Path(path).write_text(json.dumps(out, indent=1))
+        if say:
+            print(f"[ftnet] wrote {path}", flush=True)
 
 
 def write_results(path: str | Path, out: dict, markdown: str) -> dict:
-    """A command's results as ``path``.json and its tables as ``path``.md (printed too); returns ``out``."""
+    """A command's results as ``path``.json and its tables as ``path``.md (printed too, then where they went);
+    returns ``out``."""
     path = Path(path)
-    write_json(str(path.with_suffix(".json")), out)
+    write_json(str(path.with_suffix(".json")), out, say=False)
     path.with_suffix(".md").write_text(markdown)
     print(markdown)
+    print(f"[ftnet] wrote {path.with_suffix('.md')} and {path.with_suffix('.json')}", flush=True)
     return out
+
+
+class Progress:
+    """How far a long command is: on a terminal a tqdm bar with the time left, otherwise (a log, CI) one line per
+    finished block with the time so far and left. ``done(label)`` after each of ``total`` blocks; the time left is
+    the mean block's time so far times the blocks left."""
+
+    def __init__(self, total: int, desc: str, stream=None) -> None:
+        import time
+
+        self.total, self.desc, self.count = total, desc, 0
+        self.stream = stream or sys.stderr
+        self._clock, self._t0 = time.monotonic, time.monotonic()
+        self._bar = None
+        if self.stream.isatty():
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, desc=desc, unit="block", file=self.stream, dynamic_ncols=True)
+
+    def done(self, label: str) -> None:
+        self.count += 1
+        if self._bar is not None:
+            self._bar.set_postfix_str(label, refresh=False)
+            self._bar.update(1)
+            return
+        spent = self._clock() - self._t0
+        left = spent / self.count * (self.total - self.count)
+        print(f"[ftnet] {self.desc}: {self.count}/{self.total} {label} done, {spent:.0f} s so far, about {left:.0f} s "
+              "left", file=self.stream, flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()

@@ -10,16 +10,122 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Any, Literal, Mapping
 
-from ftnet import go1
-from ftnet.faults import FaultCfg
-from ftnet.randomization import DomainRandCfg
-from ftnet.terrain import TerrainCfg
+from ftnet.envs import go1
 
 
 def _frozen_map(d: Mapping[str, float]) -> Mapping[str, float]:
     return MappingProxyType(dict(d))
+
+
+# --- what the env is made of: terrain (ftnet.envs.terrain), motor faults (ftnet.envs.faults), rigid-body
+# randomisation (ftnet.envs.randomization) ---------------------------------------------------------------
+TerrainKind = Literal["flat", "undulating", "slope", "cobble", "steps"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class TerrainCfg:
+    """Which ground the worlds stand on."""
+
+    kind: TerrainKind = "flat"
+    """flat (an infinite plane), undulating (training), slope, cobble or steps (evaluation)."""
+    size: tuple[float, float] = (24.0, 24.0)
+    """Extent in x and y (m); robots are spread over it and an episode ends at its border."""
+    resolution: float = 0.1
+    """Grid spacing of the heightfield (m)."""
+    undulation: float = 0.05
+    """undulating: heights are U(-undulation, undulation) (m) on a coarse grid..."""
+    undulation_cell: float = 0.2
+    """...of this spacing (m), linearly interpolated onto the heightfield grid."""
+    slope: float = 0.15
+    """slope: rise over run of the incline (0.15 = 8.5 deg); the ground rises along +x and -x from the centre."""
+    cobble_size: float = 0.2
+    """cobble: side of the square stones (m)..."""
+    cobble_height: float = 0.05
+    """...each U(0, cobble_height) high (m)."""
+    step_height: float = 0.05
+    """steps: rise of each step (m)..."""
+    step_width: float = 0.4
+    """...and its run (m); concentric square steps rising from the centre."""
+    border: float = 1.0
+    """Width (m) of the band along the edge that ends an episode (out of terrain) and where no robot spawns."""
+    seed: int = 0
+    """Seed of the random terrains."""
+
+
+SAMPLED_KINDS = ("weak", "lock", "leg", "two_legs", "intermittent", "encoder_stuck", "encoder_bias", "encoder_noise")
+"""What ``FaultCfg.kinds`` may weight: an episode's fault is one of these."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class FaultCfg:
+    """Motor-failure model of Sec. III-B, and the other fault kinds that training may sample."""
+
+    enabled: bool = False
+    """Sample a motor fault for every episode (go1_ft); off for fault-free tasks."""
+    s_thres: float = 0.1
+    """Severe-failure threshold s_thres: F_s = U(0, s_thres), F_m = U(s_thres, 1)."""
+    p_s: float = 0.3
+    """Bernoulli weight of the severe branch; p_s / s_thres = 3 as in the paper."""
+    strength_range: tuple[float, float] = (0.9, 1.1)
+    """Strengths of the 11 healthy motors (sim-to-real randomisation)."""
+    calf_limit: float = 2.1
+    """L of Eq. 9 (rad): a calf weaker than s_thres stays in [-L, q_upper]."""
+    share_at_start: float = 0.3
+    """Share of episodes whose fault is present from t = 0."""
+    share_no_fault: float = 0.2
+    """Share of episodes with no fault at all (normal locomotion); the rest fail at a time U(0, episode length)."""
+    kinds: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({"weak": 1.0}))
+    """Not in the paper: which fault an episode's failure is, kind -> weight (normalised). "weak": Eq. 8 on one
+    joint (the paper, the default); "lock": one joint locked; "leg": Eq. 8's alpha on the hip, thigh and calf of
+    one leg; "two_legs": the same on a front and a rear leg (same or opposite sides); "intermittent": one motor cut
+    out and back in (period U(``intermittent_period_s``), at random in ``intermittent_random_share`` of them);
+    "encoder_stuck" / "encoder_bias" / "encoder_noise": one joint's encoder (``encoder_bias_range``,
+    ``encoder_noise_range``)."""
+    lock_tolerance: float = 0.001
+    """A locked joint's range is its angle at the onset +- this (rad)."""
+    lock_solref: tuple[float, float] = (0.01, 1.0)
+    """MuJoCo solref (time constant, damping ratio) of a locked joint's limit: 2 physics steps, the stiffest MuJoCo
+    advises (the model's own limits: 0.02)."""
+    lock_solimp: tuple[float, float, float, float, float] = (0.99, 0.99, 0.001, 0.5, 2.0)
+    """MuJoCo solimp of a locked joint's limit (the model's own: 0.9, 0.95, 0.001, 0.5, 2)."""
+    intermittent_period_s: tuple[float, float] = (0.2, 1.0)
+    """Sampled intermittent motors: the period (or mean dwell) ~ U(this), s."""
+    intermittent_random_share: float = 0.5
+    """Sampled intermittent motors: the share that switch at random rather than periodically."""
+    encoder_bias_range: tuple[float, float] = (0.05, 0.3)
+    """Sampled encoder biases: |bias| ~ U(this), rad, either sign."""
+    encoder_noise_range: tuple[float, float] = (0.01, 0.1)
+    """Sampled encoder noise: standard deviation ~ U(this), rad."""
+
+    def __post_init__(self) -> None:
+        kinds = dict(self.kinds)
+        unknown = sorted(set(kinds) - set(SAMPLED_KINDS))
+        if unknown or not kinds or min(kinds.values()) < 0.0 or sum(kinds.values()) <= 0.0:
+            raise ValueError(f"FaultCfg.kinds must weight some of {', '.join(SAMPLED_KINDS)} (weights >= 0, not all "
+                             f"0), got {kinds}")
+        object.__setattr__(self, "kinds", MappingProxyType(kinds))
+
+    @property
+    def paper_only(self) -> bool:
+        """Whether every sampled fault is the paper's (Eq. 8 on one joint)."""
+        return all(w == 0.0 for k, w in self.kinds.items() if k != "weak")
+
+
+@dataclass(frozen=True, kw_only=True)
+class DomainRandCfg:
+    """Ranges of the rigid-body randomisation (mu[12:24])."""
+
+    enabled: bool = False
+    added_base_mass: tuple[float, float] = (-1.0, 2.0)
+    """Added trunk mass (kg)."""
+    base_com_offset: float = 0.03
+    """Trunk COM offset, each axis U(-v, v) (m)."""
+    leg_mass_scale: tuple[float, float] = (0.9, 1.1)
+    """Scale of each leg's link masses and inertias."""
+    foot_friction: tuple[float, float] = (0.5, 1.25)
+    """Sliding friction of each foot (feet have contact priority, so theirs is the friction used)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -151,7 +257,7 @@ RAMPED_TERMS = frozenset({n for w in HEURISTIC_WEIGHTS.values() for n in w} | {
 
 @dataclass(frozen=True, kw_only=True)
 class RewardsCfg:
-    """Reward R_t = sum_i w_i r_i (paper Table I); each r_i is a function of that name in :mod:`ftnet.rewards`."""
+    """Reward R_t = sum_i w_i r_i (paper Table I); each r_i is a function of that name in :mod:`ftnet.envs.rewards`."""
 
     weights: Mapping[str, float] = field(default_factory=lambda: TABLE_I_WEIGHTS)
     """Term name -> weight w_i. Terms with weight 0 are not computed. Weights are multiplied by the policy dt
@@ -254,7 +360,7 @@ class PPOCfg:
 
 @dataclass(frozen=True, kw_only=True)
 class AdaptorCfg:
-    """FT-Net's encoder E_theta and adaptor E_phi (Sec. III-C, Fig. 2; :mod:`ftnet.models`, :mod:`ftnet.runner`)."""
+    """FT-Net's encoder E_theta and adaptor E_phi (Sec. III-C, Fig. 2; :mod:`ftnet.learning.models`, :mod:`ftnet.learning.runner`)."""
 
     latent_dim: int = 8
     """Size of e_theta and e_phi."""
@@ -274,7 +380,7 @@ class AdaptorCfg:
     after PPO (the two-phase RMA pipeline, EncNetParam)."""
     after_iterations: int = 0
     """Iterations of the adaptor phase that follows PPO, with either schedule: policy and E_theta frozen, rollouts
-    driven by E_phi, E_phi regressed on them (:meth:`ftnet.runner.FTNetRunner.learn_adaptor`)."""
+    driven by E_phi, E_phi regressed on them (:meth:`ftnet.learning.runner.FTNetRunner.learn_adaptor`)."""
     rollout_latent: str = "encoder"
     """Latent driving the rollouts: "encoder" (the paper), "adaptor", or "schedule" (E_phi's share of the
     samples grows linearly from 0 to 1 over ``schedule_iterations``)."""
@@ -317,14 +423,14 @@ class TrainCfg:
     env itself resets a world whose state goes non-finite and counts it (``Sim/nonfinite_resets``)."""
     ppo: PPOCfg = field(default_factory=PPOCfg)
     symmetry: bool = False
-    """Left-right mirror data augmentation (:mod:`ftnet.symmetry`, rsl-rl's ``Symmetry``): every PPO mini-batch is
+    """Left-right mirror data augmentation (:mod:`ftnet.envs.symmetry`, rsl-rl's ``Symmetry``): every PPO mini-batch is
     doubled by its mirror image (FR <-> FL, RR <-> RL). Not in the paper; off for its tasks."""
     cuda_graph_ppo: bool = False
-    """PPO's mini-batch step recorded once as a CUDA graph and replayed (:class:`ftnet.ppo.GraphPPO`: rsl-rl's
+    """PPO's mini-batch step recorded once as a CUDA graph and replayed (:class:`ftnet.learning.ppo.GraphPPO`: rsl-rl's
     losses and adaptive learning rate, one launch per mini-batch); off: rsl-rl's own ``PPO.update``."""
     cuda_graph_rollout: bool = False
     """Each PPO iteration's collection (24 x act, env.step, storage writes, and the returns) recorded once and
-    replayed as one graph (:mod:`ftnet.rollout`): one launch per iteration; off: rsl-rl's loop. Not a default
+    replayed as one graph (:mod:`ftnet.learning.rollout`): one launch per iteration; off: rsl-rl's loop. Not a default
     until a card has measured it."""
     matmul_precision: str = "highest"
     """``torch.set_float32_matmul_precision`` for the run: "highest" (float32 matmuls, the runs committed so far)
@@ -334,7 +440,7 @@ class TrainCfg:
     cuda_graph_capture_mode: str = "global"
     """``capture_error_mode`` of GraphPPO's capture (``torch.cuda.graph``): "global" (torch's default: a CUDA call
     that is unsafe during capture invalidates it, from any thread), "thread_local" (only from the capturing thread)
-    or "relaxed" (such calls allowed). ``python -m ftnet.bench --cuda_graph_ppo`` checks each against rsl-rl."""
+    or "relaxed" (such calls allowed). ``python -m ftnet.perf.bench --cuda_graph_ppo`` checks each against rsl-rl."""
 
     def to_rsl_rl(self) -> dict[str, Any]:
         """The dict that rsl_rl's OnPolicyRunner takes."""
@@ -344,20 +450,20 @@ class TrainCfg:
             "activation": self.activation,
             "obs_normalization": self.obs_normalization,
             # rsl-rl's Gaussian, sampled without torch.normal's host read (same actions, bit for bit)
-            "distribution_cfg": {"class_name": "ftnet.models:SyncFreeGaussian", "init_std": self.init_noise_std},
+            "distribution_cfg": {"class_name": "ftnet.learning.models:SyncFreeGaussian", "init_std": self.init_noise_std},
         }
         algorithm = {"class_name": "PPO", **dataclasses.asdict(self.ppo)}
         if self.cuda_graph_ppo:
-            algorithm.update(class_name="ftnet.ppo:GraphPPO", cuda_graph=True,
+            algorithm.update(class_name="ftnet.learning.ppo:GraphPPO", cuda_graph=True,
                              capture_error_mode=self.cuda_graph_capture_mode)
         if self.symmetry:
             algorithm["symmetry_cfg"] = {"use_data_augmentation": True, "use_mirror_loss": False,
-                                         "mirror_loss_coeff": 0.0, "data_augmentation_func": "ftnet.symmetry:augment"}
+                                         "mirror_loss_coeff": 0.0, "data_augmentation_func": "ftnet.envs.symmetry:augment"}
         if self.adaptor is not None:
             a = self.adaptor
-            actor.update(class_name="ftnet.models:FTNetActor", latent_dim=a.latent_dim,
+            actor.update(class_name="ftnet.learning.models:FTNetActor", latent_dim=a.latent_dim,
                          encoder_hidden_dims=list(a.encoder_hidden_dims))
-            algorithm.update(class_name="ftnet.runner:FTNetPPO", adaptor_lr=a.learning_rate,
+            algorithm.update(class_name="ftnet.learning.runner:FTNetPPO", adaptor_lr=a.learning_rate,
                              adaptor_epochs=a.epochs, adaptor_mini_batches=a.mini_batches,
                              adaptor_loss=a.loss, adaptor_schedule=a.schedule, rollout_latent=a.rollout_latent,
                              schedule_iterations=list(a.schedule_iterations))

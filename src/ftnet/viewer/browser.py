@@ -19,8 +19,8 @@ import time
 import mujoco
 import numpy as np
 
-from ftnet import go1
-from ftnet.faults import FaultSpec, LEG_JOINTS
+from ftnet.envs import go1
+from ftnet.envs.faults import FaultSpec, LEG_JOINTS
 from ftnet.viewer.session import KEYS, LiveSession, apply_key, run
 
 READOUT_EVERY = 5
@@ -82,7 +82,7 @@ def hfield_mesh(m: mujoco.MjModel, h: int, max_side: int = 128):
     return trimesh.Trimesh(vertices=vertices, faces=faces, process=False)
 
 
-def gait_image(gait: np.ndarray, width: int = 400, row: int = 18) -> np.ndarray:
+def gait_image(gait: np.ndarray, width: int = 400, row: int = 12) -> np.ndarray:
     """The gait strip (4 feet x steps, True in contact) as an RGB image, FR at the top, newest at the right."""
     img = np.full((4 * row, width, 3), 245, dtype=np.uint8)
     if gait.shape[1]:
@@ -101,14 +101,34 @@ def _leg_line(legs: dict | None) -> str:
     return f"  \n**E_phi reads** {said} ({legs['p']:.0%})"
 
 
+def joint_table(r: dict) -> str:
+    """The readouts' joint table (markdown), one short line per joint: alpha in force, E_phi^R's estimate of it
+    (mean ± standard deviation, "?" where the net says it does not know), and the torque with a bar of its share of
+    the motor's limit."""
+    est, std = r["alpha_estimate"], r["alpha_estimate_std"]
+    rows = ["| joint | alpha | E_phi^R | torque [N m] |", "|---|---|---|---|"]
+    for j, name in enumerate(go1.JOINT_NAMES):
+        share = min(1.0, abs(r["torque"][j]) / r["torque_limit"][j])
+        bar = "█" * int(round(8 * share)) + "·" * (8 - int(round(8 * share)))
+        e = "-" if est is None else f"{min(max(est[j], 0.0), 1.0):.2f}±{std[j]:.2f}"  # alpha is in [0, 1]
+        e += "?" if est is not None and std[j] > 0.5 else ""
+        rows.append(f"| {name} | {r['alpha'][j]:.2f} | {e} | `{bar}`&nbsp;{r['torque'][j]:+.1f} |")
+    return "\n".join(rows)
+
+
 class BrowserViewer:
     """The viser server, scene and panel of one session."""
 
-    def __init__(self, session: LiveSession, port: int = 8080, host: str = "0.0.0.0") -> None:
+    def __init__(self, session: LiveSession, port: int = 8080, host: str = "127.0.0.1") -> None:
         import viser
 
         self.session = session
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        # a panel wide enough for the joint table on one line per joint, at a laptop's 1400 x 900
+        self.server.gui.configure_theme(control_width="large", show_share_button=False)
+        self.host = host
+        """The interface it listens on: 127.0.0.1 (this machine only, the default) or, asked for, e.g. 0.0.0.0 (every
+        interface: anyone who reaches this machine can open the page and break the robot's motors)."""
         self.port = self.server.get_port()
         self.model = session.env.mjm
         self.data = mujoco.MjData(self.model)
@@ -165,10 +185,37 @@ class BrowserViewer:
         gui, s = self.server.gui, self.session
         task = s.task
         with gui.add_folder("Readouts"):
-            self.status = gui.add_markdown("")
+            self.status = gui.add_markdown("")  # command and actual: v_x, v_y (m/s), yaw rate (rad/s)
             self.gait = gui.add_image(gait_image(np.zeros((4, 0), dtype=bool)), label="gait: FR, FL, RR, RL")
             self.table = gui.add_markdown("")
-        with gui.add_folder("Run"):
+        # the controls in tabs under the readouts: at a laptop's 1400 x 900 the joint table and every control are
+        # in view together, one click apart
+        tabs = gui.add_tab_group()
+        self.alpha_sliders, self.fail_buttons = {}, {}
+        with tabs.add_tab("Motors (alpha, Eq. 7)"):
+            for leg in go1.LEGS:
+                with gui.add_folder(leg, expand_by_default=False):
+                    for j in LEG_JOINTS[leg]:
+                        name = go1.JOINT_NAMES[j]
+                        buttons = gui.add_button_group(name, ("fail", "half", "restore"))
+                        buttons.on_click(lambda e, j=j: self._motor_button(j, e.target.value))
+                        slider = gui.add_slider(f"alpha {name}", 0.0, 1.0, 0.05, 1.0)
+                        slider.on_update(lambda _, j=j, sl=slider: self._alpha_slider(j, sl.value))
+                        self.alpha_sliders[j], self.fail_buttons[j] = slider, buttons
+            restore = gui.add_button("restore every motor and encoder")
+            restore.on_click(lambda _: self._restore_all())
+        c = task.env.commands
+        with tabs.add_tab("Command"):
+            gui.add_markdown("keys: arrows, Home / End; Insert stops")
+            self.cmd = [gui.add_slider(label, lo, hi, 0.05, float(v))
+                        for label, (lo, hi), v in zip(("v_x [m/s]", "v_y [m/s]", "yaw rate [rad/s]"),
+                                                      (c.lin_vel_x, c.lin_vel_y, c.ang_vel_yaw), s.command)]
+            for slider in self.cmd:
+                slider.on_update(lambda _: s.set_command(*(sl.value for sl in self.cmd)))
+        for key, action in KEYS.items():
+            cmd = gui.add_command(" ".join(str(a) for a in action), hotkey=key)
+            cmd.on_trigger(lambda _, k=key: self._key(k))
+        with tabs.add_tab("Run"):
             self.pause = gui.add_checkbox("pause", initial_value=False)
             self.pause.on_update(lambda _: setattr(s, "paused", self.pause.value))
             step = gui.add_button("single step")
@@ -185,34 +232,11 @@ class BrowserViewer:
                                           else "E_theta(mu) (privileged)")
                 latent.on_update(lambda _: s.set_latent("adaptor" if latent.value.startswith("E_phi")
                                                         else "encoder"))
-        c = task.env.commands
-        with gui.add_folder("Command (keys: arrows, Home / End; Insert stops)"):
-            self.cmd = [gui.add_slider(label, lo, hi, 0.05, float(v))
-                        for label, (lo, hi), v in zip(("v_x [m/s]", "v_y [m/s]", "yaw rate [rad/s]"),
-                                                      (c.lin_vel_x, c.lin_vel_y, c.ang_vel_yaw), s.command)]
-            for slider in self.cmd:
-                slider.on_update(lambda _: s.set_command(*(sl.value for sl in self.cmd)))
-        for key, action in KEYS.items():
-            cmd = gui.add_command(" ".join(str(a) for a in action), hotkey=key)
-            cmd.on_trigger(lambda _, k=key: self._key(k))
-        self.alpha_sliders, self.fail_buttons = {}, {}
-        with gui.add_folder("Motors: strength alpha (Eq. 7)"):
-            for leg in go1.LEGS:
-                with gui.add_folder(leg):
-                    for j in LEG_JOINTS[leg]:
-                        name = go1.JOINT_NAMES[j]
-                        buttons = gui.add_button_group(name, ("fail", "half", "restore"))
-                        buttons.on_click(lambda e, j=j: self._motor_button(j, e.target.value))
-                        slider = gui.add_slider(f"alpha {name}", 0.0, 1.0, 0.05, 1.0)
-                        slider.on_update(lambda _, j=j, sl=slider: self._alpha_slider(j, sl.value))
-                        self.alpha_sliders[j], self.fail_buttons[j] = slider, buttons
-            restore = gui.add_button("restore every motor and encoder")
-            restore.on_click(lambda _: self._restore_all())
-        with gui.add_folder("Other faults (from now on)"):
+        with tabs.add_tab("Other faults"):
             targets = [*go1.JOINT_NAMES, *(f"{leg}_leg" for leg in go1.LEGS)]
             self.fault_target = gui.add_dropdown("joint or leg", targets, initial_value="FR_calf")
             self.fault_kind = gui.add_dropdown("kind", tuple(OTHER_FAULTS), initial_value="lock")
-            inject = gui.add_button("inject")
+            inject = gui.add_button("inject (from now on)")
             inject.on_click(lambda _: self.inject(self.fault_target.value, self.fault_kind.value))
 
     # ----------------------------------------------------------------------------------------------------------
@@ -287,24 +311,15 @@ class BrowserViewer:
         latent = {"adaptor": "E_phi", "encoder": "E_theta(mu)", None: "none"}[r["latent"]]
         self.status.content = (
             f"**t** {r['t']:.1f} s · **falls** {r['falls']} · **latent** {latent} · **trunk** {r['height']:.2f} m  \n"
-            f"**command** v_x {cmd[0]:+.2f}, v_y {cmd[1]:+.2f} m/s, yaw {cmd[2]:+.2f} rad/s  \n"
-            f"**actual** v_x {vel[0]:+.2f}, v_y {vel[1]:+.2f} m/s, yaw {vel[2]:+.2f} rad/s  \n"
+            f"**cmd** {cmd[0]:+.2f} {cmd[1]:+.2f} {cmd[2]:+.2f} · **actual** {vel[0]:+.2f} {vel[1]:+.2f} {vel[2]:+.2f}"
+            "  \n"
             f"**feet** " + " ".join(f"{leg}{'●' if c else '○'}" for leg, c in zip(go1.LEGS, r["contacts"]))
-            + f"  \n**faults** {faults}" + _leg_line(r.get("leg_estimate")))
+            + f" · **faults** {faults}" + _leg_line(r.get("leg_estimate")))
         self.gait.image = gait_image(r["gait"])
-        est, std = r["alpha_estimate"], r["alpha_estimate_std"]
-        head = "| joint | alpha | E_phi^R | torque / limit |\n|---|---|---|---|\n"
-        rows = []
-        for j, name in enumerate(go1.JOINT_NAMES):
-            share = min(1.0, abs(r["torque"][j]) / r["torque_limit"][j])
-            bar = "█" * int(round(10 * share)) + "·" * (10 - int(round(10 * share)))
-            e = "-" if est is None else f"{min(max(est[j], 0.0), 1.0):.2f} ± {std[j]:.2f}"  # alpha is in [0, 1]
-            e += " ?" if est is not None and std[j] > 0.5 else ""  # the net says it does not know
-            rows.append(f"| {name} | {r['alpha'][j]:.2f} | {e} | `{bar}` {r['torque'][j]:+5.1f} N m |")
-        self.table.content = head + "\n".join(rows)
+        self.table.content = joint_table(r)
 
     def url(self) -> str:
-        return f"http://localhost:{self.port}"
+        return f"http://{'localhost' if self.host in ('127.0.0.1', 'localhost') else self.host}:{self.port}"
 
     def serve(self, max_steps: int | None = None) -> int:
         """Run the session until interrupted (or ``max_steps``), refreshing the scene after every step."""

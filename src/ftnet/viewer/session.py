@@ -2,9 +2,9 @@
 set while it runs, and what the adaptor believes about them.
 
 A :class:`LiveSession` steps one world of the task's env (nominal robot, the task's ground, no observation noise,
-the start pose of :mod:`ftnet.evaluation`) one policy step at a time. Controls take effect from the next policy
+the start pose of :mod:`ftnet.evaluation.protocols`) one policy step at a time. Controls take effect from the next policy
 step: :meth:`set_command`, :meth:`set_alpha` (a weak motor, Eq. 7, from now on; 1 restores it), :meth:`set_fault`
-(any kind of :mod:`ftnet.faults`, from now on), :meth:`restore`, :meth:`reset` (start pose, healthy motors),
+(any kind of :mod:`ftnet.envs.faults`, from now on), :meth:`restore`, :meth:`reset` (start pose, healthy motors),
 :meth:`set_latent` (E_phi or E_theta(mu) for FT-Net policies). Faults set live stay across a fall (the env then
 resets the robot by itself, and they act again from the new episode's first step). :meth:`readouts` says what a
 viewer shows; :func:`run` is the loop both viewers share (real time or as fast as possible, pause, single step).
@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ftnet import go1
-from ftnet.evaluation import EvalCfg, make_eval_env, start_trials
-from ftnet.faults import FaultSpec, fault_label
+from ftnet.envs import go1
+from ftnet.evaluation.protocols import EvalCfg, make_eval_env, start_trials
+from ftnet.envs.faults import FaultSpec, fault_label
 
 GAIT_WINDOW_S = 4.0
 LEG_CLASSES = ("none", *go1.LEGS)
@@ -36,7 +36,7 @@ class LiveSession:
 
     def __init__(self, task, checkpoint: str | Path, device: str = "cpu", latent: str = "adaptor",
                  cmd: tuple[float, float, float] = (0.35, 0.0, 0.0), estimator_path: str | Path | None = None) -> None:
-        from ftnet.runner import load_policy
+        from ftnet.learning.runner import load_policy
 
         self.task, self.checkpoint, self.device = task, Path(checkpoint), device
         # the start pose without joint noise, so that a reset gives the same robot every time
@@ -91,7 +91,7 @@ class LiveSession:
             self.set_fault(FaultSpec(j, float(alpha), kind="weak"))
 
     def set_fault(self, spec: FaultSpec) -> None:
-        """A fault of any kind (:mod:`ftnet.faults`) on ``spec.joint`` from the next step on (its ``onset_s`` is
+        """A fault of any kind (:mod:`ftnet.envs.faults`) on ``spec.joint`` from the next step on (its ``onset_s`` is
         ignored: it starts now); it replaces that joint's drive (or encoder) fault."""
         with self.lock:
             now = float(self.env.episode_length_buf[0]) * self.dt
@@ -233,9 +233,9 @@ def default_estimator_path(checkpoint: Path) -> Path:
 
 
 def load_estimators(path: Path, device: str):
-    """(E_phi^R, the leg readout) saved by ``scripts/fit_reestablish.py`` in one file
-    (:class:`ftnet.analysis.ReestablishNet`, :class:`ftnet.analysis.LegReadout`); None for what it lacks."""
-    from ftnet.analysis import LegReadout, ReestablishNet
+    """(E_phi^R, the leg readout) saved by ``ftnet.evaluation.fit_reestablish`` in one file
+    (:class:`ftnet.evaluation.analysis.ReestablishNet`, :class:`ftnet.evaluation.analysis.LegReadout`); None for what it lacks."""
+    from ftnet.evaluation.analysis import LegReadout, ReestablishNet
 
     path = Path(path)
     if not path.is_file():

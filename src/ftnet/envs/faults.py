@@ -1,0 +1,486 @@
+"""Faults of a motor unit: the paper's weak motor (Sec. III-B: the failure coefficient alpha, its sampling by
+Eq. 8, its onset at any moment of an episode, constraint C of Eq. 9) and, beyond the paper, locked joints,
+intermittent motors and encoder faults, on any set of joints (docs/faults.md).
+
+Eq. 7: tau' = alpha tau = alpha Kp (q_d - q) - alpha Kd qdot. Each world's actuator gains are the model's times the
+motor strengths in force (per-world ``actuator_gainprm`` / ``actuator_biasprm`` in mujoco_warp, written in place, so
+the captured physics graph applies them); the effort limit is scaled too, so tau' = alpha clip(tau) exactly.
+alpha = 0 gives exactly zero motor torque.
+
+Eq. 8: alpha ~ p F_s + (1 - p) F_m with p ~ Bernoulli(p_s), F_s = U(0, s_thres), F_m = U(s_thres, 1),
+s_thres = 0.1, p_s = 3 s_thres = 0.3; the failed joint J_f ~ U{1..12}; the other 11 strengths ~ U[0.9, 1.1].
+
+Eq. 9 (constraint C): a calf joint with strength below s_thres cannot fold past L = 2.1 rad: in ftnet's sign
+convention its range becomes [-L, q_upper], applied as a per-world joint limit (``jnt_range``), i.e. physically.
+
+Not in the paper, each a ``kind`` of :class:`FaultSpec`, from its onset on:
+
+* ``lock``, a jammed gearbox: the joint is held at its angle at the onset by its joint range, narrowed to
+  q_onset +- ``FaultCfg.lock_tolerance`` with a stiffer limit (``lock_solref``, ``lock_solimp``: MuJoCo's default
+  soft limit let a loaded calf drift 0.03 rad, this one 0.014 rad at most, median 0.002, docs/faults.md); the motor
+  delivers no torque (its strength, also in mu, is 0).
+* ``intermittent``, a loose connector: the strength is alpha (0 from the command line: cut out) for ``value``
+  seconds, then healthy for ``value`` seconds, and so on; ``intermittent_random`` switches at random instead, each
+  policy step with probability dt / ``value`` (mean dwell ``value`` seconds), starting cut out.
+* encoder faults (``enc_stuck``, ``enc_bias``, ``enc_noise``) change only that joint's reading in the policy's
+  observation o_t (and so E_phi's history); the physics, the rewards, the critic and mu see the true state. Stuck:
+  the position reads its value at the onset and the velocity 0; bias: the position reads ``value`` rad more; noise:
+  Gaussian noise of standard deviation ``value`` rad on the position, drawn each step.
+
+:class:`FaultState` holds each world's faults and evaluates them at a policy step, on any device and without the
+simulator (the env and :mod:`ftnet.evaluation.sim2sim` both use it); :class:`MotorFaults` samples them for training and
+writes them into mujoco_warp's per-world model fields.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+import torch
+import warp as wp
+
+from ftnet.config import SAMPLED_KINDS, FaultCfg
+from ftnet.envs import go1
+from ftnet.envs.layout import POLICY_SLICES
+
+NEVER = 1 << 40
+"""Onset step of a fault that never happens."""
+
+MOTOR_KINDS = ("weak", "lock", "intermittent", "intermittent_random")
+"""What happens to a joint's drive (``FaultState.kind`` holds the index)."""
+ENCODER_KINDS = ("enc_stuck", "enc_bias", "enc_noise")
+"""What happens to a joint's encoder reading (``FaultState.enc_kind`` holds the index + 1; 0: none)."""
+KINDS = MOTOR_KINDS + ENCODER_KINDS
+
+def sample_faults(
+    n: int, cfg: FaultCfg | None = None, generator: torch.Generator | None = None, device: str | torch.device = "cpu"
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Draw ``n`` faults by Eq. 8.
+
+    Returns:
+        strength (n, 12): alpha at the failed joint, U[0.9, 1.1] at the others.
+        joint (n,): index of the failed joint J_f (ftnet joint order), uniform over the 12.
+    """
+    cfg = cfg or FaultCfg()
+    kw = dict(device=device, generator=generator)
+    lo, hi = cfg.strength_range
+    strength = lo + (hi - lo) * torch.rand(n, go1.NUM_JOINTS, **kw)
+    alpha = _eq8_alpha(n, cfg, generator, device)
+    joint = torch.randint(0, go1.NUM_JOINTS, (n,), **kw)
+    strength.scatter_(1, joint.unsqueeze(1), alpha.unsqueeze(1))
+    return strength, joint
+
+
+def _eq8_alpha(n: int, cfg: FaultCfg, generator, device) -> torch.Tensor:
+    """alpha (n,) by Eq. 8: U(0, s_thres) with probability p_s, else U(s_thres, 1)."""
+    severe = torch.rand(n, device=device, generator=generator) < cfg.p_s
+    u = torch.rand(n, device=device, generator=generator)
+    return torch.where(severe, u * cfg.s_thres, cfg.s_thres + u * (1.0 - cfg.s_thres))
+
+
+def kind_cdf(cfg: FaultCfg, device) -> torch.Tensor:
+    """The cumulative weights of ``cfg.kinds`` over :data:`SAMPLED_KINDS` (a host-to-device copy: made outside the
+    captured step, :class:`MotorFaults` keeps it)."""
+    weights = torch.tensor([cfg.kinds.get(k, 0.0) for k in SAMPLED_KINDS], device=device)
+    return torch.cumsum(weights / weights.sum(), 0)
+
+
+def sample_episode_faults(n: int, cfg: FaultCfg, generator: torch.Generator | None, device, dt: float,
+                          max_episode_length: int, cdf: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+    """The faults of ``n`` new episodes, as :class:`FaultState`'s per-joint tensors (n, 12): ``healthy``,
+    ``fault_alpha``, ``fault_onset``, ``kind``, ``period``, ``enc_kind``, ``enc_value``, ``enc_onset``; all on the
+    device, without host synchronisation.
+
+    Every episode's fault starts at t = 0 (``share_at_start``), never (``share_no_fault``) or at a step
+    U{0 .. episode length - 1}. Its kind is Eq. 8 on one joint (the paper) or, with ``cfg.kinds``, drawn from that
+    mixture: "lock" and "intermittent" take Eq. 8's joint (strength 0 while locked or cut out), "leg" and
+    "two_legs" Eq. 8's alpha on every joint of one leg, or of one front and one rear leg, the encoder kinds Eq. 8's
+    joint with its motor healthy. ``cdf``: :func:`kind_cdf` of ``cfg``, made here if not given."""
+    kw = dict(device=device, generator=generator)
+    strength, joint = sample_faults(n, cfg, generator, device)
+    ids = torch.arange(go1.NUM_JOINTS, device=device)
+    onehot = joint.unsqueeze(1) == ids  # (one_hot would check its range on the host)
+    lo, hi = cfg.strength_range
+    healthy = torch.where(onehot, lo + (hi - lo) * torch.rand(n, go1.NUM_JOINTS, **kw), strength)
+    u = torch.rand(n, **kw)
+    t = torch.randint(0, max_episode_length, (n,), **kw)
+    onset = torch.where(u < cfg.share_at_start, 0, torch.where(u < cfg.share_at_start + cfg.share_no_fault, NEVER, t))
+    onset = onset.unsqueeze(1)
+    never = torch.full((n, go1.NUM_JOINTS), NEVER, dtype=torch.long, device=device)
+    out = {"healthy": healthy, "kind": torch.zeros_like(never), "period": torch.ones_like(healthy),
+           "enc_kind": torch.zeros_like(never), "enc_value": torch.zeros_like(healthy), "enc_onset": never}
+    if cfg.paper_only:  # Eq. 8 alone: no more random numbers drawn than the paper's model needs
+        return {**out, "fault_alpha": strength, "fault_onset": torch.where(onehot, onset, never)}
+    cdf = kind_cdf(cfg, device) if cdf is None else cdf
+    which = (torch.rand(n, 1, **kw) > cdf[:-1]).sum(dim=1)  # index into SAMPLED_KINDS
+    is_kind = {k: (which == i).unsqueeze(1) for i, k in enumerate(SAMPLED_KINDS)}
+    alpha = strength.gather(1, joint.unsqueeze(1))  # Eq. 8's alpha, (n, 1)
+    leg_of = ids // 3
+    front = torch.randint(0, 2, (n, 1), **kw)
+    rear = torch.randint(2, 4, (n, 1), **kw)
+    failed = torch.where(is_kind["leg"], leg_of == joint.unsqueeze(1) // 3,
+                         torch.where(is_kind["two_legs"], (leg_of == front) | (leg_of == rear), onehot))
+    encoder = is_kind["encoder_stuck"] | is_kind["encoder_bias"] | is_kind["encoder_noise"]
+    drive = failed & ~encoder
+    intermittent = drive & is_kind["intermittent"]
+    plo, phi = cfg.intermittent_period_s
+    period_s = plo + (phi - plo) * torch.rand(n, 1, **kw)
+    random = torch.rand(n, 1, **kw) < cfg.intermittent_random_share
+    blo, bhi = cfg.encoder_bias_range
+    bias = torch.where(torch.rand(n, 1, **kw) < 0.5, -1.0, 1.0) * (blo + (bhi - blo) * torch.rand(n, 1, **kw))
+    nlo, nhi = cfg.encoder_noise_range
+    sigma = nlo + (nhi - nlo) * torch.rand(n, 1, **kw)
+    enc = failed & encoder
+    out.update(
+        fault_alpha=torch.where(drive, torch.where(is_kind["lock"] | is_kind["intermittent"], 0.0, alpha), healthy),
+        fault_onset=torch.where(drive, onset, never),
+        kind=torch.where(drive & is_kind["lock"], MOTOR_KINDS.index("lock"), torch.where(
+            intermittent, torch.where(random, MOTOR_KINDS.index("intermittent_random"),
+                                      MOTOR_KINDS.index("intermittent")), 0)),
+        period=torch.where(intermittent, period_s / dt, 1.0),
+        enc_kind=torch.where(enc, 1 + torch.where(is_kind["encoder_stuck"], 0, torch.where(
+            is_kind["encoder_bias"], 1, 2)), 0),
+        enc_value=torch.where(enc, torch.where(is_kind["encoder_bias"], bias, sigma), 0.0),
+        enc_onset=torch.where(enc, onset, never),
+    )
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class FaultSpec:
+    """One scripted fault of one joint from ``onset_s`` seconds on: ``kind`` (:data:`KINDS`) with strength
+    ``alpha`` (weak; intermittent: while cut out) and ``value`` (intermittent: period or mean dwell, s; enc_bias:
+    rad; enc_noise: standard deviation, rad)."""
+
+    joint: int
+    alpha: float = 0.0
+    onset_s: float = 0.0
+    kind: str = "weak"
+    value: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"unknown fault kind {self.kind!r}; kinds: {', '.join(KINDS)}")
+
+
+LEG_JOINTS = {leg: tuple(range(3 * i, 3 * i + 3)) for i, leg in enumerate(go1.LEGS)}
+"""A leg's hip, thigh and calf (``FR_leg`` in a fault spec)."""
+
+FAULT_SYNTAX = (
+    "TARGET[:enc]=VALUE[@SECONDS], TARGET a joint (" + ", ".join(go1.JOINT_NAMES) + ") or a leg ("
+    + ", ".join(f"{leg}_leg" for leg in go1.LEGS) + "); motor VALUE: ALPHA in [0, 1] (weak motor, Eq. 7), lock, "
+    "intermittentP (off and on every P s), intermittent-randomP (at random, mean P s); encoder VALUE (with :enc): "
+    "stuck, biasB (B rad), noiseS (S rad standard deviation); e.g. FR_calf=0.0@4, FR_leg=lock@4, "
+    "FR_calf:enc=bias0.3@4, FR_calf=intermittent0.5@4"
+)
+"""What ``--fault`` accepts."""
+
+_SPEC = re.compile(r"^(?P<target>[A-Za-z]{2}_[a-z]+)(?P<enc>:enc)?=(?P<value>[^@]+)(@(?P<t>.*))?$")
+_NUMBER = r"([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)"
+_MOTOR_VALUES = {"intermittent": re.compile(rf"^intermittent{_NUMBER}$"),
+                 "intermittent_random": re.compile(rf"^intermittent-random{_NUMBER}$")}
+_ENCODER_VALUES = {"enc_bias": re.compile(r"^bias([-+]?[0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)$"),
+                   "enc_noise": re.compile(rf"^noise{_NUMBER}$")}
+
+
+def parse_fault(text: str) -> tuple[FaultSpec, ...]:
+    """Parse one ``--fault`` (:data:`FAULT_SYNTAX`) into one FaultSpec per joint it names (a leg: three); raises
+    ValueError with one line naming the problem (the grammar is in the commands' ``--help``)."""
+    m = _SPEC.match(text.strip())
+    bad = lambda why: ValueError(f"{why} in fault {text!r} (the grammar: --help)")  # noqa: E731
+    if not m:
+        raise bad("malformed spec")
+    target, value = m.group("target"), m.group("value").strip()
+    if target in go1.JOINT_NAMES:
+        joints = (go1.JOINT_NAMES.index(target),)
+    elif target.endswith("_leg") and target[:-4] in LEG_JOINTS:
+        joints = LEG_JOINTS[target[:-4]]
+    else:
+        raise bad(f"unknown joint or leg {target!r} (joints {', '.join(go1.JOINT_NAMES)}; legs "
+                  f"{', '.join(f'{leg}_leg' for leg in go1.LEGS)})")
+    try:
+        onset = float(m.group("t")) if m.group("t") is not None else 0.0
+    except ValueError:
+        raise bad(f"malformed onset time {m.group('t')!r}") from None
+    if not math.isfinite(onset) or onset < 0.0:
+        raise bad(f"onset time must not be negative, got {onset}")
+    alpha, number = 0.0, 0.0
+    if m.group("enc"):
+        kind = "enc_stuck" if value == "stuck" else next(
+            (k for k, pat in _ENCODER_VALUES.items() if pat.match(value)), None)
+        if kind is None:
+            raise bad(f"unknown encoder fault {value!r}")
+        if kind != "enc_stuck":
+            number = float(_ENCODER_VALUES[kind].match(value).group(1))
+    elif value == "lock":
+        kind = "lock"
+    elif any(pat.match(value) for pat in _MOTOR_VALUES.values()):
+        kind = next(k for k, pat in _MOTOR_VALUES.items() if pat.match(value))
+        number = float(_MOTOR_VALUES[kind].match(value).group(1))
+        if number <= 0.0:
+            raise bad(f"the intermittent period must be positive, got {number}")
+    else:
+        kind = "weak"
+        try:
+            alpha = float(value)
+        except ValueError:
+            raise bad(f"unknown motor fault {value!r}") from None
+        if not 0.0 <= alpha <= 1.0:
+            raise bad(f"alpha must be in [0, 1], got {alpha}")
+    return tuple(FaultSpec(j, alpha, onset, kind, number) for j in joints)
+
+
+def parse_faults(texts: list[str]) -> list[FaultSpec]:
+    """Every ``--fault`` of a command line, in order; a joint named twice keeps the later motor (or encoder) fault."""
+    return [s for text in texts for s in parse_fault(text)]
+
+
+def fault_label(spec: FaultSpec) -> str:
+    """The ``--fault`` text of one joint's fault, without its onset (e.g. ``FR_calf=lock``)."""
+    name = go1.JOINT_NAMES[spec.joint]
+    return name + {"weak": f"={spec.alpha:g}", "lock": "=lock", "intermittent": f"=intermittent{spec.value:g}",
+                   "intermittent_random": f"=intermittent-random{spec.value:g}", "enc_stuck": ":enc=stuck",
+                   "enc_bias": f":enc=bias{spec.value:g}", "enc_noise": f":enc=noise{spec.value:g}"}[spec.kind]
+
+
+# ---------------------------------------------------------------------------------------------------------------
+class FaultState:
+    """Each world's faults, per joint (num_envs, 12), and what they do at a policy step.
+
+    Drive: ``healthy`` strengths (before any fault), ``fault_alpha``, ``fault_onset`` (policy step, NEVER: none),
+    ``kind`` (index into :data:`MOTOR_KINDS`), ``period`` (intermittent, policy steps). Encoder: ``enc_kind`` (0
+    none, else 1 + index into :data:`ENCODER_KINDS`), ``enc_value``, ``enc_onset``. After :meth:`update`:
+    ``strength`` in force (part of mu), ``locked`` and ``lock_q`` (the angle a locked joint is held at),
+    ``fault_active`` (num_envs,): some fault of the world has started.
+    """
+
+    def __init__(self, num_envs: int, device: torch.device | str, dt: float) -> None:
+        n, self.num_envs, self.device, self.dt = num_envs, num_envs, torch.device(device), dt
+        f32 = dict(device=self.device, dtype=torch.float32)
+        never = dict(size=(n, go1.NUM_JOINTS), fill_value=NEVER, dtype=torch.long, device=self.device)
+        self.healthy = torch.ones(n, go1.NUM_JOINTS, **f32)
+        self.fault_alpha = torch.ones(n, go1.NUM_JOINTS, **f32)
+        self.fault_onset = torch.full(**never)
+        self.kind = torch.zeros(n, go1.NUM_JOINTS, dtype=torch.long, device=self.device)
+        self.period = torch.ones(n, go1.NUM_JOINTS, **f32)
+        self.enc_kind = torch.zeros(n, go1.NUM_JOINTS, dtype=torch.long, device=self.device)
+        self.enc_value = torch.zeros(n, go1.NUM_JOINTS, **f32)
+        self.enc_onset = torch.full(**never)
+        self.strength = self.healthy.clone()
+        self.locked = torch.zeros(n, go1.NUM_JOINTS, dtype=torch.bool, device=self.device)
+        self.lock_q = torch.zeros(n, go1.NUM_JOINTS, **f32)
+        self.stuck_q = torch.zeros(n, go1.NUM_JOINTS, **f32)
+        self._latched = torch.zeros_like(self.locked)  # the drive fault has started (lock_q captured)
+        self._enc_latched = torch.zeros_like(self.locked)  # the encoder fault has started (stuck_q captured)
+        self._cut = torch.zeros_like(self.locked)  # intermittent_random: cut out now
+        self.fault_active = torch.zeros(n, dtype=torch.bool, device=self.device)
+        self.scripted = False
+        self.random_draws = False
+        """Whether :meth:`update` / :meth:`corrupt` draw random numbers (random intermittent motors, encoder noise)."""
+        self.encoder_faults = False
+        """Whether some world may have an encoder fault (else :meth:`corrupt` need not run). Both flags are Python
+        choices that a recorded step bakes in (:meth:`MotorFaults.python_choices`)."""
+
+    def set_scripted(self, specs: list[FaultSpec]) -> None:
+        """Every world: healthy strengths 1 and the given faults (play and evaluation), kept over resets."""
+        self.set_scripted_worlds([specs] * self.num_envs)
+
+    def set_scripted_worlds(self, specs_per_world: list[list[FaultSpec]]) -> None:
+        """World w gets the faults ``specs_per_world[w]`` (a joint named twice keeps its later drive or encoder
+        fault), healthy strengths 1, kept over resets."""
+        if len(specs_per_world) != self.num_envs:
+            raise ValueError(f"{len(specs_per_world)} fault lists for {self.num_envs} worlds")
+        n, j = self.num_envs, go1.NUM_JOINTS
+        alpha, onset = torch.ones(n, j), torch.full((n, j), NEVER, dtype=torch.long)
+        kind, period = torch.zeros(n, j, dtype=torch.long), torch.ones(n, j)
+        enc_kind, enc_value = torch.zeros(n, j, dtype=torch.long), torch.zeros(n, j)
+        enc_onset = torch.full((n, j), NEVER, dtype=torch.long)
+        for w, specs in enumerate(specs_per_world):
+            for s in specs:
+                step = int(round(s.onset_s / self.dt))
+                if s.kind in ENCODER_KINDS:
+                    enc_kind[w, s.joint] = 1 + ENCODER_KINDS.index(s.kind)
+                    enc_value[w, s.joint], enc_onset[w, s.joint] = s.value, step
+                else:
+                    kind[w, s.joint] = MOTOR_KINDS.index(s.kind)
+                    alpha[w, s.joint] = 0.0 if s.kind == "lock" else s.alpha
+                    onset[w, s.joint] = step
+                    period[w, s.joint] = s.value / self.dt if s.kind.startswith("intermittent") else 1.0
+        dev = self.device
+        self.set_scripted_per_world(alpha.to(dev), onset.to(dev), kind=kind.to(dev), period=period.to(dev),
+                                    enc_kind=enc_kind.to(dev), enc_value=enc_value.to(dev), enc_onset=enc_onset.to(dev))
+
+    def set_scripted_per_world(self, alpha: torch.Tensor, onset_steps: torch.Tensor, *, kind=None, period=None,
+                               enc_kind=None, enc_value=None, enc_onset=None) -> None:
+        """Per-world scripted faults (evaluation): strengths ``alpha`` (N, 12) from policy step ``onset_steps``
+        (N, 12) on (NEVER: healthy), weak motors unless ``kind`` says otherwise, no encoder fault unless given;
+        healthy strengths 1, kept over resets."""
+        kind = kind if kind is not None else torch.zeros_like(self.kind)
+        enc_kind = enc_kind if enc_kind is not None else torch.zeros_like(self.enc_kind)
+        enc_onset = enc_onset if enc_onset is not None else torch.full_like(self.enc_onset, NEVER)
+        # a fault scripted again as it was keeps what it captured (a lock's angle, a stuck reading), as a live
+        # viewer needs when it adds a fault to others; a new or changed one starts afresh at its onset
+        self._latched = self._latched & (self.fault_onset == onset_steps) & (self.kind == kind)
+        self._enc_latched = self._enc_latched & (self.enc_onset == enc_onset) & (self.enc_kind == enc_kind)
+        self.scripted = True
+        self.healthy.fill_(1.0)
+        self.fault_alpha.copy_(alpha)
+        self.fault_onset.copy_(onset_steps)
+        self.kind.copy_(kind)
+        self.period.copy_(period if period is not None else torch.ones_like(self.period))
+        self.enc_kind.copy_(enc_kind)
+        self.enc_value.copy_(enc_value if enc_value is not None else torch.zeros_like(self.enc_value))
+        self.enc_onset.copy_(enc_onset)
+        # host reads, once per script (not in a step): what the steps must compute
+        flags = torch.stack([(self.kind == MOTOR_KINDS.index("intermittent_random")).any(),
+                             (self.enc_kind == 1 + ENCODER_KINDS.index("enc_noise")).any(),
+                             (self.enc_kind > 0).any()]).tolist()
+        self.random_draws, self.encoder_faults = flags[0] or flags[1], flags[2]
+
+    def restart(self, mask: torch.Tensor) -> None:
+        """A new episode in the worlds of ``mask``: their faults start again from their onsets."""
+        m1 = mask.unsqueeze(1)
+        self._latched = self._latched & ~m1
+        self._enc_latched = self._enc_latched & ~m1
+
+    def update(self, step: torch.Tensor, dof_pos: torch.Tensor, generator: torch.Generator | None = None) -> None:
+        """The drive faults in force at policy step ``step`` (N,) of each world's episode, whose joint angles are
+        ``dof_pos`` (N, 12): ``strength``, ``locked``, ``lock_q`` and ``fault_active``."""
+        s1 = step.unsqueeze(1)
+        active = s1 >= self.fault_onset
+        fresh = active & ~self._latched
+        self.lock_q = torch.where(fresh, dof_pos, self.lock_q)
+        self._latched = self._latched | active
+        since = (s1 - self.fault_onset).clamp(min=0).float()
+        periodic_cut = torch.remainder(torch.floor(since / self.period), 2.0) == 0.0
+        if self.random_draws:
+            toggle = torch.rand(self.kind.shape, device=self.device, generator=generator) < 1.0 / self.period
+            self._cut = torch.where(fresh, True, self._cut ^ toggle)
+        k = self.kind
+        on = torch.where(k == 2, periodic_cut, torch.where(k == 3, self._cut, True))  # alpha in force, not healthy
+        self.strength = torch.where(active & on, self.fault_alpha, self.healthy)
+        self.locked = active & (k == 1)
+        enc_active = s1 >= self.enc_onset
+        self.fault_active = ((active & (self.fault_onset < NEVER)) | (enc_active & (self.enc_kind > 0))).any(dim=1)
+
+    def corrupt(self, o_t: torch.Tensor, step: torch.Tensor, dof_pos: torch.Tensor, default_dof_pos: torch.Tensor,
+                pos_scale: float, generator: torch.Generator | None = None) -> torch.Tensor:
+        """o_t (N, 49) with the encoder faults in force at ``step`` (N,): the joint-position slice read from the
+        faulty encoders (scaled by ``pos_scale`` about ``default_dof_pos``), stuck velocities 0; ``dof_pos`` (N, 12)
+        the true angles."""
+
+        active = (step.unsqueeze(1) >= self.enc_onset) & (self.enc_kind > 0)
+        self.stuck_q = torch.where(active & ~self._enc_latched, dof_pos, self.stuck_q)
+        self._enc_latched = self._enc_latched | active
+        k = torch.where(active, self.enc_kind, 0)
+        stuck = k == 1
+        offset = torch.where(k == 2, self.enc_value, 0.0)
+        if self.random_draws:
+            noise = torch.randn(dof_pos.shape, device=self.device, generator=generator)
+            offset = offset + torch.where(k == 3, self.enc_value * noise, 0.0)
+        jp, jv = POLICY_SLICES["joint_pos"], POLICY_SLICES["joint_vel"]
+        pos = torch.where(stuck, (self.stuck_q - default_dof_pos) * pos_scale, o_t[:, jp]) + offset * pos_scale
+        vel = torch.where(stuck, 0.0, o_t[:, jv])
+        return torch.cat([o_t[:, : jp.start], pos, vel, o_t[:, jv.stop:]], dim=1)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+class MotorFaults(FaultState):
+    """The faults of every world, sampled for training (Eq. 8, or ``FaultCfg.kinds``) or scripted, written into
+    the simulator's per-world actuator gains, effort limits and joint limits at every policy step."""
+
+    BATCHED_FIELDS = ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange", "jnt_range", "jnt_solref",
+                      "jnt_solimp")
+    """Model fields that must be per world (``put_model(batch_sizes=...)``)."""
+
+    def __init__(self, cfg: FaultCfg, sim, max_episode_length: int, dt: float, generator: torch.Generator) -> None:
+        super().__init__(sim.num_envs, sim.device, dt)
+        self.cfg = cfg
+        self.max_episode_length = max_episode_length
+        self.generator = generator
+        m = sim.m
+        self._gain = wp.to_torch(m.actuator_gainprm)  # (N, nu, 10)
+        self._bias = wp.to_torch(m.actuator_biasprm)
+        self._forcerange = wp.to_torch(m.actuator_forcerange)  # (N, nu, 2)
+        self._jnt_range = wp.to_torch(m.jnt_range)  # (N, njnt, 2)
+        self._solref = wp.to_torch(m.jnt_solref)  # (N, njnt, 2)
+        self._solimp = wp.to_torch(m.jnt_solimp)  # (N, njnt, 5)
+        tensors = (self._gain, self._bias, self._forcerange, self._jnt_range, self._solref, self._solimp)
+        for name, t in zip(self.BATCHED_FIELDS, tensors):
+            if t.shape[0] != self.num_envs:
+                raise ValueError(f"{name} must be batched per world (put_model batch_sizes) for motor faults")
+        self._kp = self._gain[0, :, 0].clone()
+        self._kd = -self._bias[0, :, 2].clone()
+        self._limit = self._forcerange[0, :, 1].clone()
+        mjm = sim.mjm
+        self._jnt = torch.tensor([mjm.joint(f"{name}_joint").id for name in go1.JOINT_NAMES], device=self.device)
+        self._range0 = self._jnt_range[0, self._jnt].clone()  # (12, 2)
+        self._solref0 = self._solref[0, self._jnt].clone()
+        self._solimp0 = self._solimp[0, self._jnt].clone()
+        self._lock_solref = torch.tensor(cfg.lock_solref, device=self.device)
+        self._lock_solimp = torch.tensor(cfg.lock_solimp, device=self.device)
+        self._is_calf = torch.zeros(go1.NUM_JOINTS, dtype=torch.bool, device=self.device)
+        self._is_calf[list(go1.CALF_JOINTS)] = True
+        self._sampled_flags()
+
+    def _sampled_flags(self) -> None:
+        """``random_draws``, ``encoder_faults`` and the kinds' cumulative weights of the sampled distribution ``cfg``
+        (the weights made only when ``cfg`` changed, so never inside a captured step)."""
+        if getattr(self, "_cdf_cfg", None) is not self.cfg:
+            self._cdf, self._cdf_cfg = kind_cdf(self.cfg, self.device), self.cfg
+        k = self.cfg.kinds
+        self.random_draws = (k.get("intermittent", 0.0) > 0.0 and self.cfg.intermittent_random_share > 0.0
+                             or k.get("encoder_noise", 0.0) > 0.0)
+        self.encoder_faults = any(k.get(e, 0.0) > 0.0 for e in ("encoder_stuck", "encoder_bias", "encoder_noise"))
+
+    def python_choices(self) -> tuple:
+        """What a recorded step bakes in (``Go1Env._python_choices``)."""
+        return (self.scripted, id(self.cfg), self.random_draws, self.encoder_faults)
+
+    def resample(self, mask: torch.Tensor) -> None:
+        """New fault and onset for the worlds in ``mask`` (:func:`sample_episode_faults`; scripted faults are kept,
+        and start again from their onsets)."""
+        self.restart(mask)
+        if self.scripted:
+            return
+        self._sampled_flags()  # the adaptor phase may have swapped its cfg in
+        new = sample_episode_faults(self.num_envs, self.cfg, self.generator, self.device, self.dt,
+                                    self.max_episode_length, self._cdf)
+        m1 = mask.unsqueeze(1)
+        for name in ("healthy", "fault_alpha", "fault_onset", "kind", "period", "enc_kind", "enc_value", "enc_onset"):
+            setattr(self, name, torch.where(m1, new[name], getattr(self, name)))
+
+    def apply(self, episode_length_buf: torch.Tensor, dof_pos: torch.Tensor) -> None:
+        """Strengths in force at this policy step, written into the per-world gains and joint limits (Eqs. 7, 9;
+        locked joints)."""
+        self.update(episode_length_buf, dof_pos, self.generator)
+        s = self.strength
+        self._gain[:, :, 0] = s * self._kp
+        self._bias[:, :, 1] = -s * self._kp
+        self._bias[:, :, 2] = -s * self._kd
+        self._forcerange[:, :, 0] = -s * self._limit
+        self._forcerange[:, :, 1] = s * self._limit
+        rng, solref, solimp = joint_limits(self, self._range0, self._is_calf, self.cfg, self._solref0, self._solimp0,
+                                           self._lock_solref, self._lock_solimp)
+        self._jnt_range[:, self._jnt] = rng
+        self._solref[:, self._jnt] = solref
+        self._solimp[:, self._jnt] = solimp
+
+
+def joint_limits(state: FaultState, range0: torch.Tensor, is_calf: torch.Tensor, cfg: FaultCfg, solref0, solimp0,
+                 lock_solref, lock_solimp) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Each world's joint ranges (N, 12, 2), limit solref (N, 12, 2) and solimp (N, 12, 5) under ``state``'s
+    faults: constraint C (Eq. 9) on calves weaker than s_thres, lock_q +- lock_tolerance with the stiff limit on
+    locked joints, the model's (``range0`` (12, 2), ``solref0``, ``solimp0``) elsewhere."""
+    weak_calf = is_calf & (state.strength < cfg.s_thres)
+    lower = torch.where(weak_calf, -cfg.calf_limit, range0[:, 0])
+    upper = range0[:, 1].expand_as(lower)
+    locked = state.locked
+    tol = cfg.lock_tolerance
+    rng = torch.stack([torch.where(locked, state.lock_q - tol, lower), torch.where(locked, state.lock_q + tol, upper)],
+                      dim=-1)
+    l3 = locked.unsqueeze(-1)
+    return rng, torch.where(l3, lock_solref, solref0), torch.where(l3, lock_solimp, solimp0)

@@ -1,0 +1,113 @@
+"""Which feet a policy walks on: duty factors, feet in use and the share of robots walking with a foot held up.
+
+The paper's central claim is a policy that walks on four feet and, after a complete motor failure, on three
+(Fig. 1, Fig. 7). A policy can earn its reward on three feet while healthy; these counters make that visible
+during training (TensorBoard ``Gait/*``) and in evaluation (``python -m ftnet.eval``'s ``gait``).
+
+Definitions (one per policy step, healthy-and-walking steps only: no motor fault in force and a planar command of
+at least ``GaitCfg.min_command`` m/s; standing is not a gait):
+
+* duty factor of foot f: the share of those steps with f's touch sensor above the contact threshold;
+* a foot is *in use* when its duty factor is at least ``GaitCfg.min_duty`` (0.25: a trot has 0.5, a foot held
+  up about 0);
+* ``lifted_foot_share``: among episodes with at least ``GaitCfg.min_steps`` such steps, the share in which some
+  foot was not in use;
+* ``foot_x_<leg>``, ``foot_y_<leg>``: the mean position (m) of foot f's contact point relative to the COM's ground
+  projection, in the heading frame (x forward, y left), over those steps with f in contact: where the loaded feet
+  stand. A four-foot trot puts the front feet about 0.15 m ahead of the COM; a base narrowed under the COM (what
+  theta_ddot^2 rewards, issue 49) brings them to a few cm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+from ftnet.envs import go1
+from ftnet.envs.math import quat_yaw
+
+
+@dataclass(frozen=True, kw_only=True)
+class GaitCfg:
+    """Thresholds of the gait measurements."""
+
+    min_duty: float = 0.25
+    """A foot whose duty factor is below this is counted as held up (not in use)."""
+    min_command: float = 0.1
+    """Planar command (m/s) from which a step counts as walking."""
+    min_steps: int = 50
+    """Healthy walking steps (1 s at 50 Hz) an episode needs for ``lifted_foot_share``."""
+
+
+LOG_KEYS = (tuple(f"Gait/duty_{leg}" for leg in go1.LEGS) + ("Gait/lifted_foot_share",)
+            + tuple(f"Gait/foot_{axis}_{leg}" for axis in "xy" for leg in go1.LEGS))
+"""What :meth:`GaitCounter.finished` returns, in order (TensorBoard tags)."""
+
+
+def foot_offsets(foot_pos: torch.Tensor, com: torch.Tensor, base_quat: torch.Tensor) -> torch.Tensor:
+    """Each foot's position relative to the COM's ground projection in the heading frame (x forward, y left),
+    (N, 4, 2): ``foot_pos`` (N, 4, 3) and ``com`` (N, 3) in the world frame, the heading from ``base_quat`` (N, 4)."""
+    yaw = quat_yaw(base_quat).unsqueeze(1)
+    rel = foot_pos[..., :2] - com[:, None, :2]
+    c, s = torch.cos(yaw), torch.sin(yaw)
+    return torch.stack([c * rel[..., 0] + s * rel[..., 1], -s * rel[..., 0] + c * rel[..., 1]], dim=-1)
+
+
+def feet_in_use(duty: torch.Tensor, min_duty: float = GaitCfg.min_duty) -> torch.Tensor:
+    """Number of feet with a duty factor of at least ``min_duty``; ``duty`` (..., 4) -> (...)."""
+    return (duty >= min_duty).sum(dim=-1)
+
+
+class GaitCounter:
+    """Per-world counters over the current episode, on the device (no host synchronisation)."""
+
+    def __init__(self, num_envs: int, device: torch.device, cfg: GaitCfg = GaitCfg()) -> None:
+        self.cfg = cfg
+        self.contact_steps = torch.zeros(num_envs, 4, device=device)
+        """Healthy walking steps with each foot in contact, this episode."""
+        self.steps = torch.zeros(num_envs, device=device)
+        """Healthy walking steps, this episode."""
+        self.offset_sums = torch.zeros(num_envs, 4, 2, device=device)
+        """Sum of each foot's offset from the COM (:func:`foot_offsets`) over those of them with the foot in contact."""
+        self._means = torch.zeros(len(LOG_KEYS), device=device)
+
+    def update(self, foot_contact: torch.Tensor, commands: torch.Tensor, fault_active: torch.Tensor,
+               offsets: torch.Tensor) -> None:
+        """Count one policy step: ``foot_contact`` (N, 4) bool, ``commands`` (N, 3), ``fault_active`` (N,) bool,
+        ``offsets`` (N, 4, 2), the feet's :func:`foot_offsets`."""
+        walking = (~fault_active & (torch.linalg.norm(commands[:, :2], dim=1) >= self.cfg.min_command)).float()
+        counted = foot_contact.float() * walking.unsqueeze(1)
+        self.contact_steps += counted
+        self.offset_sums += offsets * counted.unsqueeze(-1)
+        self.steps += walking
+
+    def duty(self) -> torch.Tensor:
+        """Duty factor of each foot over this episode's healthy walking steps (N, 4); 0 without such steps."""
+        return self.contact_steps / self.steps.clamp(min=1.0).unsqueeze(1)
+
+    def finished(self, dones: torch.Tensor) -> torch.Tensor:
+        """The ``LOG_KEYS`` values over the episodes ending now (``dones`` (N,) bool): the duty factors pooled over
+        their healthy walking steps, the share of them (with at least ``min_steps``) walking on fewer than four
+        feet, and each foot's offset from the COM pooled over its loaded steps. Where no such episode ends (for an
+        offset: no such step of that foot), the previous values are kept."""
+        d = dones.float()
+        steps = (self.steps * d).sum()
+        duty = (self.contact_steps * d.unsqueeze(1)).sum(dim=0) / steps.clamp(min=1.0)
+        long_enough = dones & (self.steps >= self.cfg.min_steps)
+        n_long = long_enough.sum()
+        lifted = (feet_in_use(self.duty(), self.cfg.min_duty) < 4) & long_enough
+        share = lifted.sum() / n_long.clamp(min=1)
+        duty = torch.where(steps > 0, duty, self._means[:4])
+        share = torch.where(n_long > 0, share, self._means[4])
+        loaded = (self.contact_steps * d.unsqueeze(1)).sum(dim=0)  # (4,)
+        offset = (self.offset_sums * d.view(-1, 1, 1)).sum(dim=0) / loaded.clamp(min=1.0).unsqueeze(-1)  # (4, 2)
+        offset = torch.where(loaded.unsqueeze(-1) > 0, offset, self._means[5:].view(2, 4).T).T.reshape(-1)
+        self._means = torch.cat([duty, share.unsqueeze(0), offset])
+        return self._means
+
+    def reset(self, mask: torch.Tensor) -> None:
+        """Start new episodes in the worlds of ``mask`` (N,) bool."""
+        self.contact_steps *= ~mask.unsqueeze(1)
+        self.offset_sums *= ~mask.view(-1, 1, 1)
+        self.steps *= ~mask

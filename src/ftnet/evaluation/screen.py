@@ -1,0 +1,227 @@
+"""Screening runs side by side on one GPU: the rows of a study, each a task plus reward weights, at several seeds,
+trained for the same budget and resumable in chunks.
+
+    python -m ftnet.evaluation.screen --rows paper,none,no_vhip_acc,share5,share5_forms,paper_ramp,paper_noclip,margin --seeds 1 2 --num_envs 4096 \\
+        --iterations 500 --logdir /root/runs --time_limit 270 --out $OUT/screen \\
+        --train_args "--adaptor_iterations 0"
+
+Every (row, seed) trains in its own ``train.py`` process, all at once (each process is bound by its host thread
+launching kernels, so several share a card). A run is the run directories ``<logdir>/<experiment>/*_<row>_s<seed>``;
+called again, each resumes its latest checkpoint towards ``--iterations``. At ``--time_limit`` seconds every
+process still running gets SIGTERM, and ``train.py`` saves a checkpoint of its last finished iteration.
+
+Then ``OUT.json`` holds one record per run (row, seed, task, the reward weights the row sets, iterations done, the
+means over its last 20 iterations of ``Gait/*``, ``Episode_Monitor/*``, the tracking reward and the mean
+reward) and ``OUT.tar.gz`` each run's actor-only last checkpoint, ``config.json`` and learning curve
+(``<row>_s<seed>/``), small enough to come back from the GPU machine at every chunk. The study itself (why these rows,
+what they showed) is in docs/reproduction.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import signal
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from pathlib import Path
+
+from ftnet.cli import card_name, checkpoint_iteration, command_line
+from ftnet.envs.go1 import REPO_ROOT
+from ftnet.envs.rewards import weights_by_share
+
+HEURISTIC_TERMS = ("vhip_angle", "vhip_acceleration", "support_polygon_distance")
+OFF = {t: 0.0 for t in HEURISTIC_TERMS}
+
+REFERENCE_GAIT = {
+    # go1_ft_noheur's four-foot policy (pretrained/go1_ft_noheur/model_999.pt, E_theta latent) in
+    # go1_ft's training env, healthy steps: the raw mean of each term per policy step and the tracking reward per
+    # second (lin + ang, Table I's weights), from scripts/heuristics/reward_rates.py (docs/results/reward_rates.json, and
+    # docs/results/heuristic_calibration.json for the other forms; CPU, 96 worlds x 1000 steps, seed 1). The
+    # support-polygon term under a fault is set against its mean over the fault-active steps (it is 0 otherwise).
+    "tracking_per_s": 1.443,
+    "means": {"vhip_angle": 0.1894, "vhip_acceleration": 37.87, "support_polygon_distance": 0.0792,
+              "vhip_angle_deadzone": 0.0994, "vhip_acceleration_abs": 5.210, "support_polygon_distance_fault": 0.0897,
+              # scripts/heuristics/reward_rates.py ... --env_task go1_ft --reward support_polygon_margin=1 (2026-12-21, same
+              # worlds, steps and seed): a trot's COM is 1.8 cm off the diagonal of its two feet on the mean
+              "support_polygon_margin": -0.0182},
+}
+"""The healthy four-foot gait the paper's rule (Sec. III-A.1) sets weights against."""
+
+
+def _share(share: float, terms: tuple[str, ...]) -> dict[str, float]:
+    return weights_by_share({t: REFERENCE_GAIT["means"][t] for t in terms}, REFERENCE_GAIT["tracking_per_s"], share)
+
+
+FORMS = ("vhip_angle_deadzone", "vhip_acceleration_abs", "support_polygon_distance_fault")
+
+MARGIN_WEIGHT = 0.05 * REFERENCE_GAIT["tracking_per_s"] / abs(REFERENCE_GAIT["means"]["support_polygon_margin"])
+"""The stability margin as a reward (positive weight) of 5 % of tracking in magnitude on the reference gait: the
+paper's rule (Sec. III-A.1) for a term that pays for what the other forms penalise."""
+
+ROWS: dict[str, tuple[str, dict[str, float]]] = {
+    "paper": ("go1_ft_paper", {}),  # Table I as printed
+    "none": ("go1_ft_paper", OFF),  # no heuristic terms (the baseline [29] of Sec. IV-E)
+    "no_vhip_acc": ("go1_ft_paper", {"vhip_acceleration": 0.0}),  # Table I without the VHIP acceleration term
+    "share5": ("go1_ft_paper", _share(0.05, HEURISTIC_TERMS)),  # Eqs. 3, 4, 6 as printed, each 5 % of tracking
+    "share5_forms": ("go1_ft_paper", {**OFF, **_share(0.05, FORMS)}),  # dead zone, |theta_ddot|, SP under a fault
+    "paper_ramp": ("go1_ft_paper_ramp", {}),  # Table I, the terms ramped in over iterations 100-300
+    "paper_noclip": ("go1_ft_paper_noclip", {}),  # Table I, the total reward not clipped at zero
+    # forms that do not reward a narrow base (issue 49): the angle past a dead zone, no theta_ddot^2, and the
+    # support polygon's stability margin rewarded (it grows with a wide base where Eq. 6's distance shrinks)
+    "margin": ("go1_ft_paper", {**OFF, **_share(0.05, ("vhip_angle_deadzone",)), "support_polygon_margin": MARGIN_WEIGHT}),
+}
+"""Row name -> (task, reward weights set on top of the task's)."""
+
+
+def run_dirs(logdir: Path, task, row: str, seed: int) -> list[Path]:
+    """The run's chunk directories, oldest first."""
+    exp = logdir / task.train.experiment_name
+    return sorted(exp.glob(f"*_{row}_s{seed}"), key=lambda p: p.name) if exp.is_dir() else []
+
+
+def log_path(logdir: Path, row: str, seed: int) -> Path:
+    """Where a run's train.py output goes (appended over the chunks; packed with the run)."""
+    path = logdir / "screen_logs" / f"{row}_s{seed}.log"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def last_checkpoint(dirs: list[Path]) -> tuple[Path, int] | None:
+    """The highest model_<it>.pt over the run's chunks and its iteration, or None."""
+    found = [(checkpoint_iteration(f), f) for d in dirs for f in d.glob("model_*.pt")]
+    if not found:
+        return None
+    it, path = max(found)
+    return path, it
+
+
+def train_command(task_name: str, weights: dict[str, float], row: str, seed: int, args, dirs: list[Path]) -> list[str] | None:
+    """The train.py command line of one chunk, or None when the run has its iterations."""
+    cmd = [sys.executable, str(REPO_ROOT / "train.py"), "--task", task_name, "--num_envs", str(args.num_envs),
+           "--seed", str(seed), "--logdir", str(args.logdir), "--run_name", f"{row}_s{seed}",
+           "--save_interval", str(args.save_interval), *shlex.split(args.train_args)]
+    cmd += [f"--reward={t}={w:.6g}" for t, w in weights.items()]
+    last = last_checkpoint(dirs)
+    if last is None:
+        return cmd + ["--max_iterations", str(args.iterations)]
+    remaining = args.iterations - last[1] - 1
+    if remaining <= 0:
+        return None
+    return cmd + ["--resume", "--load_run", str(last[0].parent), "--checkpoint", str(last[1]),
+                  "--max_iterations", str(remaining)]
+
+
+CURVE_TAGS = ("Gait/", "Episode_Monitor/", "Episode_Reward/tracking", "Train/mean_reward", "Train/mean_episode_length",
+              "Episode_Termination/tilt", "Loss/adaptor", "Loss/latent_gap")
+
+
+def run_record(row: str, seed: int, task, weights: dict[str, float], dirs: list[Path],
+               last: tuple[Path, int] | None) -> tuple[dict, dict]:
+    """(the run's record for OUT.json, its learning curve over all chunks); ``last``: its last checkpoint."""
+    from ftnet.evaluation.collect_result import final_means, learning_curve
+
+    curve: dict[str, dict[int, float]] = {}
+    for d in dirs:
+        for tag, pts in learning_curve(d).items():
+            if tag.startswith(CURVE_TAGS):
+                curve.setdefault(tag, {}).update({int(s): v for s, v in pts})
+    joined = {t: [[s, v] for s, v in sorted(p.items())] for t, p in curve.items()}
+    return ({"row": row, "seed": seed, "task": task.name, "reward_weights_set": weights,
+             "last_iteration": last[1] if last else None, "checkpoint": f"{row}_s{seed}/model_{last[1]}.pt" if last else None,
+             "final_20_iterations": {k: round(v, 4) for k, v in final_means(joined).items()}}, joined)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--rows", required=True, help=f"comma-separated, of: {', '.join(ROWS)}")
+    p.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
+    p.add_argument("--num_envs", type=int, default=4096)
+    p.add_argument("--iterations", type=int, default=500)
+    p.add_argument("--save_interval", type=int, default=50)
+    p.add_argument("--logdir", type=Path, default=Path("logs"))
+    p.add_argument("--time_limit", type=float, default=None, help="seconds until SIGTERM (default: none)")
+    p.add_argument("--train_args", default="", help="more train.py arguments, one string")
+    p.add_argument("--out", type=Path, required=True, help="OUT.json and OUT.tar.gz are written")
+    p.add_argument("--dry_run", action="store_true", help="print the command lines only")
+    args = p.parse_args(argv)
+    from ftnet.registry import load_task
+    from ftnet.learning.runner import policy_checkpoint
+
+    rows = args.rows.split(",")
+    unknown = [r for r in rows if r not in ROWS]
+    if unknown:
+        p.error(f"unknown rows {unknown}; known: {list(ROWS)}")
+    runs = [(row, seed, load_task(ROWS[row][0]), ROWS[row][1]) for row in rows for seed in args.seeds]
+    t0 = time.monotonic()
+    procs = []
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    for row, seed, task, weights in runs:
+        cmd = train_command(task.name, weights, row, seed, args, run_dirs(args.logdir, task, row, seed))
+        if cmd is None:
+            print(f"[screen] {row}_s{seed}: {args.iterations} iterations done")
+            continue
+        print(f"[screen] {row}_s{seed}: {shlex.join(cmd)}", flush=True)
+        if not args.dry_run:
+            log = open(log_path(args.logdir, row, seed), "a")
+            procs.append((row, seed, subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                                      env={**os.environ, "OMP_NUM_THREADS": "1"})))
+    if args.dry_run:
+        return {}
+    while any(pr.poll() is None for *_, pr in procs):
+        if args.time_limit is not None and time.monotonic() - t0 > args.time_limit:
+            for *_, pr in procs:
+                if pr.poll() is None:
+                    pr.send_signal(signal.SIGTERM)
+            for *_, pr in procs:
+                try:
+                    pr.wait(timeout=60)
+                except subprocess.TimeoutExpired:
+                    pr.kill()
+            break
+        time.sleep(2.0)
+    for row, seed, pr in procs:
+        print(f"[screen] {row}_s{seed}: train.py exit status {pr.returncode}")
+        if pr.returncode not in (0, -signal.SIGTERM):
+            print("".join(log_path(args.logdir, row, seed).read_text().splitlines(True)[-15:]))
+    records = []
+    with tempfile.TemporaryDirectory() as tmp, tarfile.open(args.out.with_suffix(".tar.gz"), "w:gz") as tar:
+        for row, seed, task, weights in runs:
+            dirs = run_dirs(args.logdir, task, row, seed)
+            if not dirs:
+                continue
+            last = last_checkpoint(dirs)
+            rec, curve = run_record(row, seed, task, weights, dirs, last)
+            records.append(rec)
+            name = f"{row}_s{seed}"
+            if last is not None:
+                tar.add(policy_checkpoint(last[0], Path(tmp) / f"{name}.pt", critic=False), f"{name}/model_{last[1]}.pt")
+            tar.add(dirs[-1] / "config.json", f"{name}/config.json")
+            if log_path(args.logdir, row, seed).exists():
+                tar.add(log_path(args.logdir, row, seed), f"{name}/train.log")
+            (Path(tmp) / f"{name}_curve.json").write_text(json.dumps(curve, separators=(",", ":")))
+            tar.add(Path(tmp) / f"{name}_curve.json", f"{name}/curve.json")
+    import torch
+
+    out = {"card": card_name("cuda" if torch.cuda.is_available() else "cpu"),
+           "date": time.strftime("%Y-%m-%d"), "command": command_line("python -m ftnet.evaluation.screen", argv),
+           "num_envs": args.num_envs, "iterations": args.iterations, "seconds": round(time.monotonic() - t0, 1),
+           "runs": records}
+    args.out.with_suffix(".json").write_text(json.dumps(out, indent=1))
+    keys = [f"Gait/duty_{leg}" for leg in ("FR", "FL", "RR", "RL")] + ["Gait/lifted_foot_share",
+            "Gait/foot_x_FR", "Gait/foot_x_FL", "Train/mean_reward", "Episode_Reward/tracking_lin_vel",
+            "Episode_Monitor/vhip_acceleration"]
+    print("run | it | " + " | ".join(k.split("/")[1] for k in keys))
+    for r in records:
+        f = r["final_20_iterations"]
+        print(f"{r['row']}_s{r['seed']} | {r['last_iteration']} | " + " | ".join(f"{f.get(k, float('nan')):.3f}" for k in keys))
+    return out
+
+
+if __name__ == "__main__":
+    main()
