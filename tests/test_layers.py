@@ -16,6 +16,10 @@ ALLOWED = {
     "ftnet.evaluation": {"ftnet.envs", "ftnet.learning", "ftnet.config", "ftnet.capture", "ftnet.cli", "ftnet.registry"},
     "ftnet.perf": {"ftnet.envs", "ftnet.learning", "ftnet.evaluation", "ftnet.config", "ftnet.capture", "ftnet.cli",
                    "ftnet.registry"},
+    # a deployment: the robot's constants, the observation layout, the fault model and, for the simulated robot,
+    # the scene; never learning or evaluation (its runtime must run without the training stack)
+    "ftnet.deploy": {"ftnet.config", "ftnet.cli", "ftnet.envs.go1", "ftnet.envs.layout", "ftnet.envs.math",
+                     "ftnet.envs.faults", "ftnet.envs.scene", "ftnet.envs.terrain"},
     # the configs do not import what they configure: only the robot's constants
     "ftnet.config": {"ftnet.envs.go1"},
     "ftnet.capture": set(),

@@ -107,3 +107,23 @@ def test_fault_kinds_beyond_the_paper_in_c(exported, ft_task):
     stuck = rec[4]["joint_pos"][2] - (-1.5)
     assert all(v == pytest.approx(stuck, abs=1e-6) for v in read[5:]) and all(r["obs"][21 + 2] == 0.0 for r in rec[5:])
     assert max(r["joint_pos"][2] for r in rec[5:]) - min(r["joint_pos"][2] for r in rec[5:]) > 0.01
+
+
+def test_lying_on_the_ground_upright_is_a_fall():
+    """By hand, 50 Hz records around a failure at 2 s (recovery window 2-4 s with EvalCfg's 2 s): a robot that
+    lies down at 5 s with its trunk level (tilt 0, height 0.10 m) never reaches the old 1.2 rad tilt, yet it is down:
+    the trial is not recovered and the run fell; one that stays at 0.30 m recovers; a trunk touching the ground
+    counts as down whatever its height."""
+    from ftnet.evaluation.protocols import EvalCfg
+    from ftnet.evaluation.sim2sim import run_fell, trial_outcome
+
+    cfg = EvalCfg(onset_s=2.0, recovery_s=2.0)
+
+    def records(height_after, trunk_contact=False):
+        return [{"t": (k + 1) * 0.02, "height": 0.30 if (k + 1) * 0.02 < 5.0 else height_after, "up": 1.0,
+                 "vx": 0.3, "fell": False, "trunk_contact": trunk_contact and (k + 1) * 0.02 >= 5.0}
+                for k in range(400)]  # 8 s: the window ends at 4 s, then 4 s of walking
+
+    assert trial_outcome(records(0.30), cfg, 4.0)[0] and not run_fell(records(0.30), cfg)
+    assert not trial_outcome(records(0.10), cfg, 4.0)[0] and run_fell(records(0.10), cfg)
+    assert not trial_outcome(records(0.30, trunk_contact=True), cfg, 4.0)[0]

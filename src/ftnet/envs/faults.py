@@ -39,7 +39,6 @@ import re
 from dataclasses import dataclass
 
 import torch
-import warp as wp
 
 from ftnet.config import SAMPLED_KINDS, FaultCfg
 from ftnet.envs import go1
@@ -402,6 +401,8 @@ class MotorFaults(FaultState):
         self.max_episode_length = max_episode_length
         self.generator = generator
         m = sim.m
+        import warp as wp  # only the env's writer needs warp: the fault model and grammar above need torch alone
+
         self._gain = wp.to_torch(m.actuator_gainprm)  # (N, nu, 10)
         self._bias = wp.to_torch(m.actuator_biasprm)
         self._forcerange = wp.to_torch(m.actuator_forcerange)  # (N, nu, 2)
@@ -484,3 +485,27 @@ def joint_limits(state: FaultState, range0: torch.Tensor, is_calf: torch.Tensor,
                       dim=-1)
     l3 = locked.unsqueeze(-1)
     return rng, torch.where(l3, lock_solref, solref0), torch.where(l3, lock_solimp, solimp0)
+
+
+class MjJointLimits:
+    """Constraint C (Eq. 9) and the locks of a :class:`FaultState` written into a MuJoCo C model's joint ranges and
+    limit parameters, as :class:`MotorFaults` writes them into mujoco_warp's (sim-to-sim, the simulated robot of
+    ``ftnet.deploy``). Works on the model's arrays: no MuJoCo import here."""
+
+    def __init__(self, model) -> None:
+        self.model = model
+        self.joints = [model.joint(f"{name}_joint").id for name in go1.JOINT_NAMES]
+        # the C model is in double precision
+        self.limits0 = [torch.as_tensor(x[self.joints], dtype=torch.float64)
+                        for x in (model.jnt_range, model.jnt_solref, model.jnt_solimp)]
+        self.is_calf = torch.zeros(go1.NUM_JOINTS, dtype=torch.bool)
+        self.is_calf[list(go1.CALF_JOINTS)] = True
+
+    def write(self, state: FaultState, cfg: FaultCfg) -> None:
+        lock = (torch.tensor(cfg.lock_solref, dtype=torch.float64), torch.tensor(cfg.lock_solimp, dtype=torch.float64))
+        rng, solref, solimp = joint_limits(state, self.limits0[0], self.is_calf, cfg, self.limits0[1], self.limits0[2],
+                                           *lock)
+        m = self.model
+        m.jnt_range[self.joints] = rng[0].double().numpy()
+        m.jnt_solref[self.joints] = solref[0].double().numpy()
+        m.jnt_solimp[self.joints] = solimp[0].double().numpy()

@@ -15,7 +15,10 @@ env's own :class:`ftnet.envs.faults.FaultState` and written into the C model as 
 gains and effort limits (Eq. 7), constraint C (Eq. 9) and locks by the joint ranges, encoder faults into o_t. With
 ``--trials`` it reports SsR (zero command) and FTL (walking command) over trials cycling the failure over the four
 legs (``--trial_fault``, its ``LEG`` replaced by FR, FL, RR, RL in turn; default ``LEG_calf=0.0``, a complete calf
-failure), with the criteria and onsets of :mod:`ftnet.evaluation.protocols`.
+failure), with the criteria and onsets of :mod:`ftnet.evaluation.protocols` (upright: the trunk at least 0.18 m up,
+tilted at most 0.6 rad, not lying on the ground; a single run fell when it was not upright for longer than the
+recovery window or at its end). ``--model menagerie`` runs the policy on a robot with other physics than it was
+trained on (:data:`ftnet.envs.scene.MODEL_VARIANTS`).
 """
 
 from __future__ import annotations
@@ -35,17 +38,18 @@ from ftnet import cli
 from ftnet.envs import go1
 from ftnet.evaluation.protocols import EvalCfg, fault_tolerant, onset_steps, per_leg, rate_with_interval
 from ftnet.config import FaultCfg, TerrainKind
-from ftnet.envs.faults import FAULT_SYNTAX, FaultSpec, FaultState, joint_limits, parse_faults
+from ftnet.envs.faults import FAULT_SYNTAX, FaultSpec, FaultState, MjJointLimits, parse_faults
 from ftnet.envs.math import quat_rotate_inverse, quat_yaw
 from ftnet.envs.layout import compose_policy_obs
-from ftnet.envs.scene import build_scene
+from ftnet.envs.scene import MODEL_VARIANTS, build_scene
 from ftnet.envs.terrain import Terrain
 
 
 class Sim2Sim:
     """One Go1 in MuJoCo C, driven by an exported adaptor + actor."""
 
-    def __init__(self, export_dir: str | Path, task, adaptor_every: int = 1, seed: int = 0) -> None:
+    def __init__(self, export_dir: str | Path, task, adaptor_every: int = 1, seed: int = 0,
+                 model: str = "ftnet") -> None:
         export_dir = Path(export_dir)
         self.adaptor = torch.jit.load(str(export_dir / "adaptor.pt"))
         self.actor = torch.jit.load(str(export_dir / "actor.pt"))
@@ -54,31 +58,32 @@ class Sim2Sim:
         self.faults_cfg: FaultCfg = task.env.faults
         self.history_length = self.obs_cfg.history_length or 30
         self.adaptor_every = max(1, int(adaptor_every))
-        self.model = build_scene(Terrain(task.env.terrain))
+        self.terrain = Terrain(task.env.terrain)
+        self.model = build_scene(self.terrain, variant=model)
         self.data = mujoco.MjData(self.model)
-        self.decimation = task.env.sim.decimation
+        # the policy's 50 Hz whatever the model's timestep (the menagerie variant's 0.002 s: 10 steps an action)
+        self.decimation = max(1, int(round(task.env.policy_dt / self.model.opt.timestep)))
         self.dt = self.model.opt.timestep * self.decimation
         self.rng = np.random.default_rng(seed)
         m = self.model
         self._gain0 = m.actuator_gainprm[:, 0].copy()
         self._bias0 = m.actuator_biasprm[:, :3].copy()
         self._force0 = m.actuator_forcerange.copy()
-        self._jnt = [m.joint(f"{name}_joint").id for name in go1.JOINT_NAMES]
-        self._calf_jnt = [self._jnt[j] for j in go1.CALF_JOINTS]
-        self._limits0 = [torch.as_tensor(x[self._jnt], dtype=torch.float64)  # the C model is in double precision
-                         for x in (m.jnt_range, m.jnt_solref, m.jnt_solimp)]
-        self._is_calf = torch.zeros(12, dtype=torch.bool)
-        self._is_calf[list(go1.CALF_JOINTS)] = True
-        fc = self.faults_cfg
-        self._lock_limits = tuple(torch.tensor(x, dtype=torch.float64) for x in (fc.lock_solref, fc.lock_solimp))
+        self._limits = MjJointLimits(m)
+        self._calf_jnt = [self._limits.joints[j] for j in go1.CALF_JOINTS]
         self.faults = FaultState(1, "cpu", self.dt)
         self.generator = torch.Generator().manual_seed(seed)
         adr = {m.sensor(i).name: int(m.sensor_adr[i]) for i in range(m.nsensor)}
         self._foot_adr = [adr[s] for s in go1.FOOT_TOUCH_SENSORS]
+        self._trunk_adr = [adr[s] for s in ("trunk_touch", "head_touch")]
         self.default = torch.tensor(go1.DEFAULT_JOINT_POS)
         oc = self.obs_cfg
         self.command_scale = torch.tensor([oc.lin_vel_scale, oc.lin_vel_scale, oc.ang_vel_scale])
         self._gravity = torch.tensor([[0.0, 0.0, -1.0]])
+
+    def ground(self, xy) -> float:
+        """The terrain's height under ``xy`` (m)."""
+        return float(self.terrain.height_at(torch.as_tensor(np.asarray(xy)[None], dtype=torch.float32))[0])
 
     def _joint_angles(self) -> torch.Tensor:
         return torch.as_tensor(self.data.qpos[7:19], dtype=torch.float32).unsqueeze(0)
@@ -93,11 +98,7 @@ class Sim2Sim:
         m.actuator_gainprm[:, 0] = strength * self._gain0
         m.actuator_biasprm[:, :3] = strength[:, None] * self._bias0
         m.actuator_forcerange[:] = strength[:, None] * self._force0
-        rng, solref, solimp = joint_limits(f, self._limits0[0], self._is_calf, self.faults_cfg, self._limits0[1],
-                                           self._limits0[2], *self._lock_limits)
-        m.jnt_range[self._jnt] = rng[0].double().numpy()
-        m.jnt_solref[self._jnt] = solref[0].double().numpy()
-        m.jnt_solimp[self._jnt] = solimp[0].double().numpy()
+        self._limits.write(f, self.faults_cfg)
         return strength
 
     def observe(self, cmd: torch.Tensor, last_action: torch.Tensor, step: int = 0) -> torch.Tensor:
@@ -114,15 +115,20 @@ class Sim2Sim:
                                     self.obs_cfg.dof_pos_scale, self.generator)[0]
         return torch.clamp(o, -self.obs_cfg.clip, self.obs_cfg.clip)
 
-    def run(self, seconds: float, cmd: tuple[float, float, float], faults: list[FaultSpec]) -> list[dict]:
-        """One trial from the standing pose under ``faults`` (kept for the next trials until others are given); a
-        record per policy step."""
+    def run(self, seconds: float, cmd: tuple[float, float, float], faults: list[FaultSpec],
+            start: mujoco.MjData | None = None) -> list[dict]:
+        """One trial under ``faults`` (kept for the next trials until others are given), from the standing pose
+        with joint noise, or from a copy of ``start`` (another simulation of this robot mid-run: its state, the
+        solver's warm start and the sensors as its last step left them); a record per policy step."""
         m, d = self.model, self.data
         self.faults.set_scripted(faults)
         self.faults.restart(torch.ones(1, dtype=torch.bool))  # a new trial: every fault starts at its onset
-        mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
-        d.qpos[7:19] += self.rng.uniform(-0.05, 0.05, 12)
-        mujoco.mj_forward(m, d)
+        if start is None:
+            mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+            d.qpos[7:19] += self.rng.uniform(-0.05, 0.05, 12)
+            mujoco.mj_forward(m, d)
+        else:
+            mujoco.mj_copyData(d, m, start)
         cmd_t = torch.tensor(cmd, dtype=torch.float32)
         action = torch.zeros(12)
         history = None
@@ -146,24 +152,44 @@ class Sim2Sim:
                 up = float(-quat_rotate_inverse(quat, self._gravity)[0, 2])
                 yaw = float(quat_yaw(quat)[0])
                 vx = math.cos(yaw) * d.qvel[0] + math.sin(yaw) * d.qvel[1]  # forward speed, heading frame
-                records.append({"t": (k + 1) * self.dt, "height": float(d.qpos[2]), "up": float(up), "vx": vx,
-                                "fell": up < math.cos(tilt_limit), "alpha": strength.tolist(),
-                                "joint_pos": d.qpos[7:19].tolist(), "obs": o.tolist()})
+                body = bool(np.any(d.sensordata[self._trunk_adr] > self.cfg.termination.body_contact_force))
+                records.append({"t": (k + 1) * self.dt, "height": float(d.qpos[2] - self.ground(d.qpos[:2])),
+                                "up": float(up), "vx": vx, "fell": up < math.cos(tilt_limit), "trunk_contact": body,
+                                "alpha": strength.tolist(), "joint_pos": d.qpos[7:19].tolist(), "obs": o.tolist()})
                 if records[-1]["fell"]:
                     break
         return records
 
 
+def upright(r: dict, cfg: EvalCfg) -> bool:
+    """The evaluation's criteria for one record: the trunk at least ``min_height`` above the ground, tilted at most
+    ``max_tilt``, and not lying on it (trunk or head touching)."""
+    return r["height"] >= cfg.min_height and r["up"] >= math.cos(cfg.max_tilt) and not r.get("trunk_contact", False)
+
+
 def trial_outcome(records: list[dict], cfg: EvalCfg, walk_s: float) -> tuple[bool, float]:
-    """(recovered, mean forward speed after the recovery window) with the criteria of ftnet.evaluation.protocols."""
+    """(recovered, mean forward speed after the recovery window) with the criteria of ftnet.evaluation.protocols:
+    upright within the window, no fall, and upright at every step after it until the trial's end."""
     onset, end = cfg.onset_s, cfg.onset_s + cfg.recovery_s
     fell = any(r["fell"] for r in records)
-    ok = lambda r: r["height"] >= cfg.min_height and r["up"] >= math.cos(cfg.max_tilt)  # noqa: E731
-    got_up = any(ok(r) for r in records if onset <= r["t"] <= end + 1e-9)
+    got_up = any(upright(r, cfg) for r in records if onset <= r["t"] <= end + 1e-9)
+    stayed_up = all(upright(r, cfg) for r in records if r["t"] > end + 1e-9)
     after = [r["vx"] for r in records if r["t"] > end]
     complete = records and records[-1]["t"] >= end + walk_s - 1e-6
-    recovered = bool(got_up and not fell and complete and ok(records[-1]))
+    recovered = bool(got_up and not fell and complete and stayed_up)
     return recovered, (sum(after) / len(after) if after else 0.0)
+
+
+def run_fell(records: list[dict], cfg: EvalCfg) -> bool:
+    """A single run fell: the tilt termination, or not upright (:func:`upright`) for longer than the recovery window
+    (a failure may put it down for that long) or at its end."""
+    down, longest = 0.0, 0.0
+    dt = records[1]["t"] - records[0]["t"] if len(records) > 1 else 0.02
+    for r in records:
+        down = down + dt if not upright(r, cfg) else 0.0
+        longest = max(longest, down)
+    return bool(records and (any(r["fell"] for r in records) or longest > cfg.recovery_s
+                             or not upright(records[-1], cfg)))
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -184,6 +210,8 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--terrain", default="flat", choices=("task", *get_args(TerrainKind)),
                    help="the ground: flat (default, as ftnet.evaluation.table2's protocols), task (the task's training ground), "
                         "or a kind of ftnet.envs.terrain (undulating, slope, cobble, steps)")
+    p.add_argument("--model", default="ftnet", choices=tuple(MODEL_VARIANTS),
+                   help="the robot's physics: " + "; ".join(f"{k}: {v}" for k, v in MODEL_VARIANTS.items()))
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
     task = cli.resolve_task(args.task)
@@ -208,9 +236,9 @@ def main(argv: list[str] | None = None) -> dict:
     if not (Path(args.export) / "adaptor.pt").is_file():
         cli.fail(f"{args.export} has no adaptor.pt / actor.pt: write them with play.py --export DIR")
     torch.set_num_threads(1)
-    runner = Sim2Sim(args.export, task, args.adaptor_every)
+    runner = Sim2Sim(args.export, task, args.adaptor_every, model=args.model)
     out: dict = {"task": task.name, "export": str(args.export), "adaptor_every": args.adaptor_every,
-                 "terrain": task.env.terrain.kind}
+                 "terrain": task.env.terrain.kind, "model": args.model}
     if args.trials > 0:
         cfg = EvalCfg(onset_spread_s=args.onset_spread_s)
         ssr, walk = [], []
@@ -236,7 +264,7 @@ def main(argv: list[str] | None = None) -> dict:
         out["per_leg"] = {"SsR": per_leg(ssr), "FTL": per_leg(ftl)}
     else:
         rec = runner.run(args.seconds, cmd, faults)
-        out.update(records=rec, fell=any(r["fell"] for r in rec),
+        out.update(records=rec, fell=run_fell(rec, EvalCfg()),
                    mean_vx=sum(r["vx"] for r in rec) / max(1, len(rec)))
     print(json.dumps({k: v for k, v in out.items() if k != "records"}))
     if args.json:

@@ -1,0 +1,239 @@
+"""Deploy an FT-Net policy on a Go1 (the paper's Sec. IV, Fig. 2): the policy and E_phi at their own rates, the
+robot driven through its low-level interface, a state machine, a safety layer, a log of everything.
+
+    python deploy.py --load_run pretrained/go1_ft_acdr --robot sim --fault FR_calf=0.0@3 --duration 10 --log out/deploy
+    python -m ftnet.deploy.sim_robot --port 8007 --fault FR_calf=0.0@6          # a simulated robot on its own, then:
+    python deploy.py --load_run pretrained/go1_ft_acdr --robot go1 --robot_ip 127.0.0.1 --robot_port 8007 --duration 10
+    python deploy.py --load_run RUN --robot go1 --robot_ip ROBOT_IP                  # a real Go1: docs/deploy.md first
+
+``--robot sim`` starts the simulated robot in this process (MuJoCo C, 127.0.0.1) and talks to it with this
+package's codec; ``--robot go1`` goes through Unitree's Go1 SDK binding to the address you give (no default). Without
+``--duration`` an operator drives it: keyboard (Enter: stand up, then start the policy; space or q, then Enter: stop)
+or the remote (start: stand up, then policy; select or L2+B: e-stop; the sticks: v_x, v_y, yaw rate). Ctrl-C damps
+the motors and ends. docs/deploy.md is the guide.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+sys.path[:0] = [str(ROOT / "src"), str(ROOT)]
+os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
+
+from ftnet.deploy.runtime import BUNDLE_META, Controller, DeployCfg, PolicyBundle, run_lockstep, run_realtime, summary  # noqa: E402
+from ftnet.deploy.safety import SafetyCfg  # noqa: E402
+
+
+def fail(message: str):
+    print(f"error: {message}", file=sys.stderr)
+    raise SystemExit(2)
+
+
+def bundle_for(load_run: str, out: Path, checkpoint: int) -> Path:
+    """The exported policy to deploy: ``load_run`` itself if it holds one (adaptor.pt, actor.pt, deploy.json), else
+    an export of its checkpoint into ``out/policy`` (on this machine: play.py --export, which needs the training
+    stack; on the robot's computer, copy an exported folder instead)."""
+    run = Path(load_run)
+    if (run / "adaptor.pt").is_file() and (run / BUNDLE_META).is_file():
+        return run
+    from ftnet import cli
+
+    if not run.is_dir():
+        cli.fail_missing_path(load_run) if cli.looks_like_path(load_run) else fail(f"{load_run} is not a directory")
+    task, ckpt = cli.task_and_checkpoint(None, load_run, "logs", checkpoint)
+    if task.train.adaptor is None:
+        fail(f"{ckpt} is a {task.name} policy, without the adaptor E_phi that deployment needs")
+    dest = out / "policy"
+    r = subprocess.run([sys.executable, str(ROOT / "play.py"), "--load_run", load_run, "--checkpoint", str(checkpoint),
+                        "--export", str(dest), "--steps", "1", "--device", "cpu"], capture_output=True, text=True)
+    if r.returncode != 0:
+        fail(f"exporting {ckpt} failed:\n{r.stderr[-1500:]}")
+    PolicyBundle.write_meta(dest, task)
+    estimator = ckpt.parent / "reestablish.pt"  # E_phi^R and the leg readout, for the log (fit_reestablish)
+    if estimator.is_file():
+        shutil.copy(estimator, dest / "reestablish.pt")
+    print(f"[ftnet] exported {ckpt} ({task.name}) to {dest}", flush=True)
+    return dest
+
+
+def parse_cmd(text: str) -> tuple[float, float, float]:
+    try:
+        v = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        v = ()
+    if len(v) != 3:
+        fail(f"--cmd must be vx,vy,wz, got {text!r}")
+    return v
+
+
+def keyboard_reader():
+    """Operator keys from stdin (a line each): Enter starts (stand up, then the policy), space or q stops."""
+    import select
+
+    def poll(ctrl) -> None:
+        if not sys.stdin.isatty():
+            return
+        ready, _, _ = select.select([sys.stdin], [], [], 0)
+        if ready:
+            line = sys.stdin.readline()
+            if line.strip() == "q" or line.startswith(" "):
+                ctrl.stop("keyboard")
+            else:
+                ctrl.start("keyboard")
+    return poll
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--load_run", required=True, help="a run, a committed policy (pretrained/NAME) or an exported "
+                   "folder (adaptor.pt, actor.pt, deploy.json)")
+    p.add_argument("--checkpoint", type=int, default=-1)
+    p.add_argument("--robot", choices=("sim", "go1"), required=True,
+                   help="sim: the simulated robot in this process on 127.0.0.1; go1: Unitree's SDK to --robot_ip")
+    p.add_argument("--robot_ip", default=None, help="--robot go1: the robot's address (no default)")
+    p.add_argument("--robot_port", type=int, default=8007, help="--robot go1: the robot's UDP port (Go1: 8007)")
+    p.add_argument("--local_port", type=int, default=8080, help="--robot go1: the local UDP port (Go1: 8080)")
+    p.add_argument("--model", default="ftnet", help="--robot sim: the simulated robot's physics (ftnet, menagerie)")
+    p.add_argument("--robot_fault", action="append", default=[], metavar="SPEC",
+                   help="--robot sim: a failure of the simulated robot itself (onset from its first command)")
+    p.add_argument("--lockstep", action="store_true",
+                   help="--robot sim: the schedule on a virtual clock, one physics step per command")
+    p.add_argument("--cmd", default="0.35,0,0", help="v_x,v_y,yaw rate (m/s, rad/s); the remote's sticks override")
+    p.add_argument("--fault", action="append", default=[], metavar="TARGET[:enc]=VALUE[@SECONDS]",
+                   help="a motor weakened in software (Kp, Kd, tau scaled by alpha) or an encoder fault on o_t, its "
+                        "onset counted from the policy's start (play.py's syntax; the grammar: python play.py --help)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="no operator: start, stand up, run the policy S seconds, end in damping")
+    p.add_argument("--comm_hz", type=float, default=None, help="the robot's rate (default 500; lockstep: the physics')")
+    p.add_argument("--adaptor_hz", type=float, default=50.0, help="E_phi's rate (default 50, the policy's)")
+    p.add_argument("--foot_raw_per_newton", type=float, default=None,
+                   help="the foot sensors' raw units per newton (default: the simulated robot's; calibrate a Go1)")
+    p.add_argument("--max_s", type=float, default=600.0, help="end the run after this long whatever happens")
+    p.add_argument("--log", default="out/deploy", help="where the log, summary.json and the plots go")
+    p.add_argument("--plot", action="store_true", default=True, help="velocity and gait plots (default on)")
+    args = p.parse_args(argv)
+
+    from ftnet.deploy.runtime import FOOT_RAW_PER_NEWTON
+    from ftnet.envs.faults import parse_faults
+
+    try:
+        faults = parse_faults(args.fault)
+        robot_faults = parse_faults(args.robot_fault)
+    except ValueError as e:
+        fail(f"--fault: {e}")
+    if args.robot == "go1" and not args.robot_ip:
+        fail("--robot go1 needs --robot_ip: the robot's address is yours to give (there is no default)")
+    if args.robot == "go1" and (args.lockstep or args.robot_fault):
+        fail("--lockstep and --robot_fault are for --robot sim")
+    if args.duration is None and args.lockstep:
+        fail("--lockstep runs without an operator: give --duration")
+    out = Path(args.log)
+    out.mkdir(parents=True, exist_ok=True)
+    bundle = PolicyBundle(bundle_for(args.load_run, out, args.checkpoint))
+    meta = bundle.meta
+    foot = args.foot_raw_per_newton or FOOT_RAW_PER_NEWTON
+    cmd = parse_cmd(args.cmd)
+
+    server = robot = None
+    if args.robot == "sim":
+        from ftnet.deploy.sim_robot import SimRobot, SimRobotServer
+        from ftnet.deploy.transport import UdpLink
+
+        robot = SimRobot(args.model, robot_faults, foot_raw_per_newton=foot)
+        server = SimRobotServer(robot, 0, "127.0.0.1", lockstep=args.lockstep).start()
+        link = UdpLink("127.0.0.1", server.port)
+        where = f"simulated Go1 ({args.model}) on 127.0.0.1:{server.port}"
+    else:
+        from ftnet.deploy.transport import SdkLink
+
+        try:
+            link = SdkLink(args.robot_ip, args.robot_port, args.local_port)
+        except (ImportError, ValueError) as e:
+            fail(str(e))
+        where = f"Go1 at {args.robot_ip}:{args.robot_port} (Unitree SDK)"
+    comm_hz = args.comm_hz or (1.0 / robot.dt if args.lockstep else 500.0)
+    cfg = DeployCfg(comm_hz=comm_hz, adaptor_hz=args.adaptor_hz, foot_raw_per_newton=foot,
+                    safety=SafetyCfg(max_tilt=float(meta.get("max_tilt", 1.2))))
+    ctrl = Controller(bundle, cfg, cmd, faults, duration=args.duration, use_remote=True)
+    print(f"[ftnet] deploying {bundle.path} ({meta['task']}) on the {where}: "
+          f"{'lockstep' if args.lockstep else 'real time'}, comm {comm_hz:g} Hz, policy {cfg.policy_hz:g} Hz, adaptor "
+          f"{cfg.adaptor_hz:g} Hz" + (f", {args.duration:g} s of policy" if args.duration else
+                                      "; Enter: stand up / start, q Enter: stop, Ctrl-C: damp and end"), flush=True)
+    t0 = time.monotonic()
+    try:
+        if args.lockstep:
+            run_lockstep(ctrl, link, comm_hz, args.max_s)
+        else:
+            run_realtime(ctrl, link, args.max_s, keyboard=None if args.duration else keyboard_reader())
+    finally:
+        link.close()
+        if server is not None:
+            server.stop()
+    result = summary(ctrl)
+    result.update(load_run=args.load_run, robot=args.robot, model=args.model if args.robot == "sim" else None,
+                  lockstep=args.lockstep, cmd=list(cmd), wall_s=time.monotonic() - t0,
+                  robot_faults=args.robot_fault, fault=args.fault, adaptor_hz=cfg.adaptor_hz)
+    write_log(out, ctrl, result, plot=args.plot)
+    print(f"[ftnet] {'FELL' if result['fell'] else 'walked'}: {result['policy_s']:.1f} s of policy, "
+          f"{result['distance_m']:.2f} m (leg odometry), states {' > '.join(result['states'])}, rates comm "
+          f"{_hz(result['rate_hz']['comm'])} policy {_hz(result['rate_hz']['policy'])} adaptor "
+          f"{_hz(result['rate_hz']['adaptor'])} Hz, {len(result['safety_events'])} safety event(s); wrote "
+          f"{out / 'summary.json'}, {out / 'log.json'}", flush=True)
+    return result
+
+
+def _hz(v) -> str:
+    return "-" if v is None else f"{v:.1f}"
+
+
+def add_readouts(ctrl: Controller) -> str:
+    """What the adaptor believes, into every record: E_phi^R's alpha estimate (mean, standard deviation) and the
+    leg readout, from the logged e_phi (``reestablish.pt`` in the policy's folder, ``python -m
+    ftnet.evaluation.fit_reestablish``). Computed after the run, on a machine with the evaluation stack; returns
+    what happened."""
+    path = ctrl.bundle.path / "reestablish.pt"
+    if not path.is_file() or not ctrl.records:
+        return "no reestablish.pt beside the policy"
+    try:
+        import torch
+
+        from ftnet.viewer.session import LEG_CLASSES, load_estimators
+    except ImportError as e:
+        return f"not computed here ({e})"
+    net, legs = load_estimators(path, "cpu")
+    e = torch.tensor([r["e_phi"] for r in ctrl.records])
+    with torch.inference_mode():
+        mean, std = net(e)
+        probs = legs(e) if legs is not None else None
+    for k, r in enumerate(ctrl.records):
+        r["alpha_estimate"], r["alpha_estimate_std"] = mean[k, :12].tolist(), std[k, :12].tolist()
+        if probs is not None:
+            r["leg_readout"] = {"leg": LEG_CLASSES[int(probs[k].argmax())], "p": float(probs[k].max())}
+    return "added"
+
+
+def write_log(out: Path, ctrl: Controller, result: dict, plot: bool = True) -> None:
+    """summary.json, log.json (every policy step's record and the events) and the velocity and gait plots."""
+    result["readouts"] = add_readouts(ctrl)
+    (out / "summary.json").write_text(json.dumps(result, indent=1))
+    (out / "log.json").write_text(json.dumps({"records": ctrl.records, "events": ctrl.events,
+                                              "periods": {k: v.periods for k, v in ctrl.timing.items()}}))
+    if plot and ctrl.records:
+        try:
+            from ftnet.evaluation.plots import gait_plot, velocity_plot
+        except ImportError:
+            return
+        velocity_plot(ctrl.records, out / "velocity.png", "deploy: commanded and leg-odometry v_x")
+        gait_plot(ctrl.records, out / "gait.png", "deploy: foot contacts")
+
+
+if __name__ == "__main__":
+    main()

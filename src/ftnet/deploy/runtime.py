@@ -1,0 +1,486 @@
+"""The deployment runtime: an exported FT-Net policy and its adaptor E_phi driving a Go1 through its low-level
+interface, at their own rates, as the paper deploys it (Sec. IV, Fig. 2).
+
+Three activities share one :class:`Controller`:
+
+* communication at the robot's rate (``comm_hz``, 500 Hz on a Go1): take the newest LowState, run the safety
+  checks, send the current command (every cycle, whatever the other two are doing);
+* the policy at 50 Hz: o_t from the newest state (the env's own definition, :func:`ftnet.envs.layout.
+  compose_policy_obs`), pi(o_t, e) with the newest latent e, new joint targets;
+* the adaptor at ``adaptor_hz``: e = E_phi(o_{t-1} ... o_{t-30}) from the newest history, swapped in whole.
+
+:func:`run_realtime` runs them as three threads on the wall clock, each logging its measured period and jitter;
+:func:`run_lockstep` runs the same schedule on a virtual clock in one thread (against a lockstep simulated robot it
+reproduces ``ftnet.evaluation.sim2sim`` step for step).
+
+The state machine: ``passive`` (zero torque) until state arrives and the operator starts; ``standup``: the targets
+move smoothly from where the joints are to the default pose (``standup_s``), then ``stand`` holds it; ``policy``;
+``damping`` (Kp 0, Kd ``damping_kd``) on stop, an e-stop, SIGINT or any safety rule (:mod:`ftnet.deploy.safety`),
+and at the end. ``duration``: no operator, it starts by itself, stands up, runs the policy that long, then damps.
+
+Faults on hardware (``faults``): a healthy robot's motor weakened in software, at the command level: its Kp, Kd
+and tau scaled by alpha (the PD torque then stays within alpha times the limit, since the targets keep the PD
+torque within the limit); encoder faults applied to o_t. Their onsets count from the policy's start.
+
+This module imports torch, numpy and the configs, never warp, mujoco_warp or rsl-rl: it runs on the robot's own
+computer (``pip install ftnet[deploy]``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ftnet.config import ObservationsCfg
+from ftnet.deploy.codec import MODE_SERVO, LowCmd, LowState, decode_remote
+from ftnet.deploy.estimate import LegOdometry, trunk_height
+from ftnet.deploy.safety import SafetyCfg, check_state, clamp_targets, tilt
+from ftnet.envs import go1
+from ftnet.envs.faults import FaultSpec, FaultState
+from ftnet.envs.layout import compose_policy_obs
+from ftnet.envs.math import quat_rotate_inverse
+
+STATES = ("passive", "standup", "stand", "policy", "damping")
+FOOT_RAW_PER_NEWTON = 10.0
+"""The simulated robot's foot-force scale, raw units per newton (a standing Go1's 31 N a foot reads 312). A real
+Go1's sensors have their own: calibrate (docs/deploy.md) and pass it to deploy.py (``--foot_raw_per_newton``)."""
+BUNDLE_META = "deploy.json"
+"""The file beside adaptor.pt and actor.pt that says how the policy sees the robot (written by deploy.py)."""
+
+
+@dataclass(frozen=True)
+class DeployCfg:
+    comm_hz: float = 500.0
+    """The robot's rate: state in, command out (a Go1: 500 Hz)."""
+    policy_hz: float = 50.0
+    """The policy's rate (the training env's 50 Hz)."""
+    adaptor_hz: float = 50.0
+    """E_phi's rate; the paper runs it in a thread of its own, it may be lower than the policy's."""
+    standup_s: float = 2.0
+    """Time to move the joints from where they are to the default pose."""
+    hold_s: float = 0.5
+    """``duration`` runs: the standing pose held this long before the policy starts."""
+    damping_kd: float = 5.0
+    """Kd of the damping state (Kp 0): the robot sinks slowly instead of falling."""
+    foot_raw_per_newton: float = FOOT_RAW_PER_NEWTON
+    """The foot sensors' raw units per newton: the simulated robot's (:data:`FOOT_RAW_PER_NEWTON`); calibrate a real
+    Go1's (docs/deploy.md)."""
+    stance_newton: float = 20.0
+    """Leg odometry counts a foot as planted above this load (N): a foot that touches lightly may still slide."""
+    max_cmd: tuple[float, float, float] = (1.0, 0.5, 1.0)
+    """The remote's sticks at full deflection command these v_x, v_y (m/s) and yaw rate (rad/s)."""
+    safety: SafetyCfg = field(default_factory=SafetyCfg)
+
+
+class PolicyBundle:
+    """An exported policy: adaptor.pt (history (1, N, 49) -> e), actor.pt ((o_t, e) -> a) and deploy.json (the task's
+    observation settings, action scale, default pose, gains)."""
+
+    def __init__(self, path: str | Path) -> None:
+        path = Path(path)
+        missing = [f for f in ("adaptor.pt", "actor.pt", BUNDLE_META) if not (path / f).is_file()]
+        if missing:
+            raise FileNotFoundError(f"{path} lacks {', '.join(missing)} (deploy.py --load_run RUN writes them)")
+        self.path = path
+        self.adaptor = torch.jit.load(str(path / "adaptor.pt")).eval()
+        self.actor = torch.jit.load(str(path / "actor.pt")).eval()
+        self.meta = json.loads((path / BUNDLE_META).read_text())
+        self.obs_cfg = ObservationsCfg(**self.meta["observations"])
+        self.action_scale = float(self.meta["action_scale"])
+        self.clip_actions = float(self.meta["clip_actions"])
+        self.history_length = int(self.meta["history_length"])
+        self.default = np.asarray(self.meta["default_joint_pos"], dtype=np.float64)
+        self.kp = np.asarray(self.meta["kp"], dtype=np.float64)
+        self.kd = np.asarray(self.meta["kd"], dtype=np.float64)
+        self._default_t = torch.tensor(self.default, dtype=torch.float32)
+        oc = self.obs_cfg
+        self._cmd_scale = torch.tensor([oc.lin_vel_scale, oc.lin_vel_scale, oc.ang_vel_scale])
+        self._gravity = torch.tensor([[0.0, 0.0, -1.0]])
+
+    @staticmethod
+    def write_meta(path: str | Path, task) -> Path:
+        """deploy.json for ``task`` (a TaskCfg) beside an export."""
+        env = task.env
+        meta = {"task": task.name, "observations": asdict(env.observations), "action_scale": env.action_scale,
+                "clip_actions": env.clip_actions, "history_length": env.observations.history_length or 30,
+                "default_joint_pos": list(go1.DEFAULT_JOINT_POS), "kp": list(go1.per_joint(go1.KP)),
+                "kd": [go1.KD] * go1.NUM_JOINTS, "policy_dt": env.policy_dt, "max_tilt": env.termination.max_tilt}
+        out = Path(path) / BUNDLE_META
+        out.write_text(json.dumps(meta, indent=1))
+        return out
+
+    def observe(self, state: LowState, cmd: np.ndarray, last_action: torch.Tensor, contact: np.ndarray) -> torch.Tensor:
+        """o_t (49,) from a LowState, scaled as in training, before any encoder fault (the same float32 arithmetic
+        as the env's and sim-to-sim's)."""
+        f32 = dict(dtype=torch.float32)
+        quat = torch.tensor(state.quaternion, **f32).unsqueeze(0)
+        gravity = quat_rotate_inverse(quat, self._gravity)[0]  # projected gravity, trunk frame
+        return compose_policy_obs(self.obs_cfg, torch.tensor(state.gyroscope, **f32), gravity,
+                                  torch.tensor(cmd, **f32), torch.tensor(state.q, **f32), torch.tensor(state.dq, **f32),
+                                  last_action, torch.tensor(contact), self._default_t, self._cmd_scale)
+
+
+@dataclass
+class Timing:
+    """One activity's measured periods (s)."""
+
+    periods: list = field(default_factory=list)
+    _last: float | None = None
+
+    def tick(self, now: float) -> None:
+        if self._last is not None:
+            self.periods.append(now - self._last)
+        self._last = now
+
+    def summary(self) -> dict:
+        if not self.periods:
+            return {"rate_hz": None, "period_s": None, "jitter_s": None, "max_period_s": None, "samples": 0}
+        p = np.asarray(self.periods)
+        return {"rate_hz": float(1.0 / p.mean()), "period_s": float(p.mean()), "jitter_s": float(p.std()),
+                "max_period_s": float(p.max()), "samples": int(p.size)}
+
+
+class Controller:
+    """The state machine, the latest state and command, the history and the latent, the safety rules, the log.
+    Thread-safe: the three activities call :meth:`comm`, :meth:`policy_step` and :meth:`adaptor_step`."""
+
+    def __init__(self, bundle: PolicyBundle, cfg: DeployCfg = DeployCfg(), cmd=(0.0, 0.0, 0.0),
+                 faults: list[FaultSpec] | None = None, duration: float | None = None, use_remote: bool = True,
+                 log_every: int = 1) -> None:
+        self.bundle, self.cfg, self.duration, self.use_remote = bundle, cfg, duration, use_remote
+        self.cmd = np.asarray(cmd, dtype=np.float64)
+        self.lock = threading.RLock()
+        self.mode = "passive"
+        self.states = ["passive"]
+        self.events: list[dict] = []
+        self.state: LowState | None = None
+        self._tick, self._tick_time = None, None
+        self.t = 0.0  # the clock (wall or virtual), s
+        self.targets = bundle.default.copy()
+        self._standup_from = None
+        self._mode_since = 0.0
+        self.action = torch.zeros(go1.NUM_JOINTS)
+        self.history: torch.Tensor | None = None
+        self.latent: torch.Tensor | None = None
+        self.policy_steps = 0
+        self._last_action_t = None
+        for spec in faults or []:
+            if spec.kind == "lock":
+                raise ValueError("a lock cannot be commanded to a healthy motor: --fault LEG_JOINT=lock is for the "
+                                 "simulated robot (python -m ftnet.deploy.sim_robot --fault)")
+        dt = 1.0 / cfg.policy_hz
+        self.faults = FaultState(1, "cpu", dt)
+        self.faults.set_scripted(list(faults or []))
+        self.fault_specs = list(faults or [])
+        self.strength = np.ones(go1.NUM_JOINTS)
+        self.generator = torch.Generator().manual_seed(0)
+        self.odometry = LegOdometry()
+        self.records: list[dict] = []
+        self.timing = {"comm": Timing(), "policy": Timing(), "adaptor": Timing()}
+        self.log_every = max(1, int(log_every))
+        self._remote_prev: frozenset = frozenset()
+        self.sent = 0
+        self.done = False
+
+    # --- the state machine ------------------------------------------------------------------------------------
+    def _enter(self, mode: str, why: str = "") -> None:
+        if mode == self.mode:
+            return
+        self.mode, self._mode_since = mode, self.t
+        self.states.append(mode)
+        self.events.append({"t": self.t, "state": mode, "why": why})
+        if mode == "standup" and self.state is not None:
+            self._standup_from = self.state.q.copy()
+        if mode == "policy":
+            self.policy_start = self.t
+            self._policy_t0 = None  # the first policy step's time: the faults' onsets count from it
+            self.faults.restart(torch.ones(1, dtype=torch.bool))
+
+    def start(self, why: str = "operator") -> None:
+        """The operator's start: passive -> stand up; standing -> policy."""
+        with self.lock:
+            if self.mode == "passive" and self.state is not None:
+                self._enter("standup", why)
+            elif self.mode == "stand":
+                self._enter("policy", why)
+
+    def stop(self, why: str = "operator") -> None:
+        """Stop: damping, for good."""
+        with self.lock:
+            self._enter("damping", why)
+
+    def trip(self, why: str) -> None:
+        """A safety rule fired: damping."""
+        with self.lock:
+            if self.mode != "damping":
+                self.events.append({"t": self.t, "safety": why})
+            self._enter("damping", f"safety: {why}")
+
+    # --- communication ----------------------------------------------------------------------------------------
+    def on_state(self, state: LowState | None, now: float) -> None:
+        """A new state (or None: nothing came this cycle); the safety checks on it."""
+        with self.lock:
+            self.t = now
+            if state is not None:
+                if self._tick is None or state.tick != self._tick:
+                    self._tick, self._tick_time = state.tick, now
+                self.state = state
+                if self.use_remote:
+                    self._remote(decode_remote(state.remote))
+            if self.mode in ("damping", "passive"):
+                return
+            if self._tick_time is None or now - self._tick_time > self.cfg.safety.stale_s:
+                self.trip(f"stale state: the robot's tick has not advanced for {self.cfg.safety.stale_s:.2f} s")
+                return
+            why = check_state(self.state.dq, self.state.quaternion, self.cfg.safety)
+            if why:
+                self.trip(why)
+
+    def _remote(self, r) -> None:
+        pressed = r.buttons - self._remote_prev
+        self._remote_prev = r.buttons
+        if {"L2", "B"} <= r.buttons or "select" in pressed:
+            self.stop("remote: e-stop")
+        elif "start" in pressed:
+            self.start("remote: start")
+        if self.mode == "policy" and (r.lx or r.ly or r.rx):
+            mx = self.cfg.max_cmd
+            self.cmd = np.array([r.ly * mx[0], -r.lx * mx[1], -r.rx * mx[2]])
+
+    def command(self) -> LowCmd:
+        """The command for this communication cycle (every cycle sends one)."""
+        with self.lock:
+            b, c, st = self.bundle, LowCmd(), self.state
+            if self.mode == "passive" or st is None:
+                c.mode[:] = MODE_SERVO  # zero torque: Kp = Kd = tau = 0
+                return c
+            c.mode[:] = MODE_SERVO
+            if self.mode == "damping":
+                c.q[:] = st.q
+                c.kd[:] = self.cfg.damping_kd
+                return c
+            if self.mode == "standup":
+                s = min(1.0, (self.t - self._mode_since) / max(self.cfg.standup_s, 1e-9))
+                s = 0.5 - 0.5 * math.cos(math.pi * s)  # smooth at both ends
+                q_des = (1.0 - s) * self._standup_from + s * b.default
+                if self.t - self._mode_since >= self.cfg.standup_s:
+                    self._enter("stand", "standing")
+            elif self.mode == "stand":
+                q_des = b.default.copy()
+            else:
+                q_des = self.targets
+            kp, kd = b.kp.copy(), b.kd.copy()
+            c.q[:] = clamp_targets(q_des, st.q, st.dq, kp, kd)
+            if self.mode == "policy":  # faults on hardware: that motor's Kp, Kd and tau scaled by alpha
+                kp, kd = kp * self.strength, kd * self.strength
+            c.kp[:], c.kd[:] = kp, kd
+            return c
+
+    def comm(self, link, now: float, reply_timeout: float | None = None) -> None:
+        """One communication cycle. Real time: the newest state in, the checks, the command out. Lockstep
+        (``reply_timeout`` given): the command out, then its answer waited for (up to ``reply_timeout`` s; a
+        lockstep robot steps once per command), then the checks."""
+        self.timing["comm"].tick(now)
+        if reply_timeout is None:
+            self.on_state(link.recv(), now)
+            self._auto(now)
+            link.send(self.command())
+        else:
+            self._auto(now)
+            link.send(self.command())
+            self.on_state(link.wait(reply_timeout), now)
+        self.sent += 1
+
+    def _auto(self, now: float) -> None:
+        """``duration`` runs: start, stand up, hold, run the policy for ``duration`` s, then damp."""
+        if self.duration is None:
+            return
+        with self.lock:
+            if self.mode == "passive" and self.state is not None:
+                self._enter("standup", "duration: start")
+            elif self.mode == "stand" and now - self._mode_since >= self.cfg.hold_s:
+                self._enter("policy", "duration: standing held")
+            elif self.mode == "policy" and now - self.policy_start >= self.duration:
+                self._enter("damping", f"duration: {self.duration:g} s of policy")
+            elif self.mode == "damping" and now - self._mode_since >= 0.5:
+                self.done = True
+
+    # --- policy and adaptor -----------------------------------------------------------------------------------
+    def adaptor_step(self, now: float) -> None:
+        """e = E_phi(history), swapped in whole (the policy step reads either the old or the new one)."""
+        with self.lock:
+            history = None if self.history is None else self.history.clone()
+        if history is None:
+            return
+        self.timing["adaptor"].tick(now)
+        with torch.inference_mode():
+            latent = self.bundle.adaptor(history.unsqueeze(0))
+        with self.lock:
+            self.latent = latent
+
+    def policy_step(self, now: float) -> None:
+        """One policy step: o_t, pi(o_t, e), new targets; the deadline check; a log record."""
+        with self.lock:
+            if self.mode != "policy":
+                self._last_action_t = None
+                return
+            st = self.state
+            b = self.bundle
+            self.timing["policy"].tick(now)
+            if self._policy_t0 is None:
+                self._policy_t0 = now
+            k = int(round((now - self._policy_t0) * self.cfg.policy_hz))
+            # in raw units: a force above the env's threshold (the simulated robot rounds its raw readings up)
+            contact = st.foot_force > b.obs_cfg.contact_threshold * self.cfg.foot_raw_per_newton
+            with torch.inference_mode():
+                o = b.observe(st, self.cmd, self.action, contact)
+                q_true = torch.tensor(st.q, dtype=torch.float32).unsqueeze(0)
+                self.faults.update(torch.tensor([k]), q_true, self.generator)
+                self.strength = self.faults.strength[0].double().numpy()
+                if self.faults.encoder_faults:
+                    o = self.faults.corrupt(o.unsqueeze(0), torch.tensor([k]), q_true, b._default_t,
+                                            b.obs_cfg.dof_pos_scale, self.generator)[0]
+                o = torch.clamp(o, -b.obs_cfg.clip, b.obs_cfg.clip)
+                if self.history is None:  # no past yet: its first observation stands in, as in the env
+                    self.history = o.expand(b.history_length, -1).clone()
+                    self.latent = b.adaptor(self.history.unsqueeze(0))
+                latent = self.latent
+                action = b.actor(o.unsqueeze(0), latent)[0]
+            if not bool(torch.isfinite(action).all()):
+                self.trip("non-finite action")
+                return
+            action = torch.clamp(action, -b.clip_actions, b.clip_actions)
+            self.action = action
+            # q_d = q_default + action_scale * a in float32, as the env computes it (the wire carries float32 too)
+            self.targets = (b._default_t + b.action_scale * action).double().numpy()
+            self.history = torch.cat([o.unsqueeze(0), self.history[:-1]])
+            self._last_action_t = now
+            stance = st.foot_force > self.cfg.stance_newton * self.cfg.foot_raw_per_newton  # loaded: not slipping
+            vx = self.odometry.update(st.q, st.quaternion, stance, 1.0 / self.cfg.policy_hz)
+            if self.policy_steps % self.log_every == 0:
+                self.records.append({
+                    "t": now - self._policy_t0, "k": k, "state": self.mode, "cmd": self.cmd.tolist(),
+                    "obs": o.tolist(), "e_phi": latent[0].tolist(), "action": action.tolist(),
+                    "targets": self.targets.tolist(), "alpha": self.strength.tolist(),
+                    "q": st.q.tolist(), "dq": st.dq.tolist(), "quaternion": st.quaternion.tolist(),
+                    "foot_force_raw": st.foot_force.tolist(), "contacts": contact.astype(int).tolist(),
+                    "tau_est": st.tau_est.tolist(), "tick": int(st.tick), "vx_odometry": vx,
+                    "height_est": trunk_height(st.q, st.quaternion, contact), "tilt": tilt(st.quaternion),
+                    "base_lin_vel": [vx, 0.0, 0.0]})
+            self.policy_steps += 1
+
+    def check_deadline(self, now: float) -> None:
+        """Damp when the policy has produced no action for ``deadline_periods`` of its periods."""
+        with self.lock:
+            if self.mode == "policy" and self._last_action_t is not None and \
+                    now - self._last_action_t > self.cfg.safety.deadline_periods / self.cfg.policy_hz:
+                self.trip(f"missed policy deadline: no action for {now - self._last_action_t:.3f} s")
+
+
+# --- the schedules -----------------------------------------------------------------------------------------------
+def run_lockstep(ctrl: Controller, link, comm_hz: float, max_s: float, reply_timeout: float = 2.0,
+                 on_tick=None) -> None:
+    """The schedule on a virtual clock, one thread: every ``1 / comm_hz`` s of virtual time, in this order, the
+    adaptor (when due), the policy (when due), one communication cycle that waits for the robot's answer (a
+    lockstep simulated robot steps its physics once per command). ``comm_hz`` must be a multiple of the policy's
+    and the adaptor's rates. Ends when the controller is done or after ``max_s`` virtual seconds."""
+    cfg = ctrl.cfg
+    per_policy = comm_hz / cfg.policy_hz
+    per_adaptor = comm_hz / cfg.adaptor_hz
+    if abs(per_policy - round(per_policy)) > 1e-9 or abs(per_adaptor - round(per_adaptor)) > 1e-9:
+        raise ValueError(f"lockstep: comm_hz {comm_hz:g} must be a multiple of policy_hz {cfg.policy_hz:g} and "
+                         f"adaptor_hz {cfg.adaptor_hz:g}")
+    per_policy, per_adaptor = int(round(per_policy)), int(round(per_adaptor))
+    policy_tick0 = None
+    for i in range(int(round(max_s * comm_hz))):
+        now = i / comm_hz
+        ctrl.t = now
+        if ctrl.mode == "policy":
+            if policy_tick0 is None:
+                policy_tick0 = i
+            j = i - policy_tick0
+            if j % per_adaptor == 0 and j > 0:
+                ctrl.adaptor_step(now)
+            if j % per_policy == 0:
+                ctrl.policy_step(now)
+        ctrl.comm(link, now, reply_timeout=reply_timeout)
+        if on_tick is not None:
+            on_tick(i, now)
+        if ctrl.done:
+            return
+
+
+def run_realtime(ctrl: Controller, link, max_s: float, keyboard=None) -> None:
+    """The three activities as threads on the wall clock (communication at ``comm_hz``, the policy, the adaptor),
+    each sleeping to its next period; the main thread watches the policy's deadline and SIGINT. Ends when the
+    controller is done, on Ctrl-C (damping first), or after ``max_s`` s."""
+    cfg = ctrl.cfg
+    stop = threading.Event()
+    t0 = time.monotonic()
+
+    def loop(period: float, body) -> None:
+        nxt = time.monotonic()
+        while not stop.is_set():
+            body(time.monotonic() - t0)
+            nxt += period
+            delay = nxt - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            else:
+                nxt = time.monotonic()  # late: the next period starts now
+
+    threads = [threading.Thread(target=loop, args=(1.0 / cfg.comm_hz, lambda now: ctrl.comm(link, now)), daemon=True),
+               threading.Thread(target=loop, args=(1.0 / cfg.policy_hz, ctrl.policy_step), daemon=True),
+               threading.Thread(target=loop, args=(1.0 / cfg.adaptor_hz, ctrl.adaptor_step), daemon=True)]
+    for th in threads:
+        th.start()
+    try:
+        while not ctrl.done and time.monotonic() - t0 < max_s:
+            time.sleep(0.01)
+            ctrl.check_deadline(time.monotonic() - t0)
+            if keyboard is not None:
+                keyboard(ctrl)
+    except KeyboardInterrupt:
+        ctrl.stop("SIGINT")
+        end = time.monotonic() + 0.5  # keep sending damping for a moment before the threads stop
+        while time.monotonic() < end:
+            time.sleep(0.01)
+    finally:
+        if ctrl.mode != "damping":
+            ctrl.stop("end of run")
+            time.sleep(0.2)
+        stop.set()
+        for th in threads:
+            th.join(timeout=1.0)
+
+
+def summary(ctrl: Controller, fell_cfg: tuple[float, float, float] = (0.18, 0.6, 3.0)) -> dict:
+    """The run in one dict: the states in order, each activity's measured rate, the safety events, whether it fell
+    and how far it walked (leg odometry). ``fell``: the env's evaluation criteria from the robot's own sensors, a
+    trunk height (above its stance feet) below ``min_height`` or a tilt past ``max_tilt`` for longer than
+    ``recovery_s`` while the policy ran, or at its end, or a safety trip on tilt."""
+    min_height, max_tilt, recovery_s = fell_cfg
+    dt = 1.0 / ctrl.cfg.policy_hz * ctrl.log_every
+    down, longest, last_down = 0.0, 0.0, False
+    for r in ctrl.records:
+        h = r["height_est"]
+        bad = (h is not None and h < min_height) or r["tilt"] > max_tilt
+        down = down + dt if bad else 0.0
+        longest = max(longest, down)
+        last_down = bad
+    tilt_trip = any("tilt" in e.get("safety", "") for e in ctrl.events)
+    fell = bool(longest > recovery_s or last_down or tilt_trip)
+    return {"fell": fell, "distance_m": ctrl.odometry.distance_m, "states": ctrl.states,
+            "policy_s": ctrl.records[-1]["t"] if ctrl.records else 0.0, "policy_steps": ctrl.policy_steps,
+            "safety_events": [e for e in ctrl.events if "safety" in e], "events": ctrl.events,
+            "faults": [asdict(f) for f in ctrl.fault_specs],
+            "rate_hz": {k: v.summary()["rate_hz"] for k, v in ctrl.timing.items()},
+            "timing": {k: v.summary() for k, v in ctrl.timing.items()},
+            "longest_down_s": longest, "commands_sent": ctrl.sent}

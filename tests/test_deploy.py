@@ -1,0 +1,509 @@
+"""ftnet.deploy: the Go1's wire format against Unitree's SDK binary, the simulated robot against the training model,
+the deployment over UDP against sim-to-sim, each safety rule, the real-time schedule. Everything talks to 127.0.0.1
+only: .ci/run runs the suite inside a network namespace with nothing but the loopback (``unshare -n``), and this
+file sets FTNET_LOOPBACK_ONLY, so the transports refuse any other address."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+os.environ["FTNET_LOOPBACK_ONLY"] = "1"
+
+from ftnet.deploy.codec import (KD_MAX, KP_MAX, TAU_MAX, BadPacket, LowCmd, LowState, MODE_SERVO, Remote,  # noqa: E402
+                                crc32_core, decode_low_cmd, decode_low_state, decode_remote, encode_low_cmd,
+                                encode_low_state, encode_remote)
+from ftnet.deploy.estimate import feet_in_body, trunk_height  # noqa: E402
+from ftnet.deploy.runtime import Controller, DeployCfg, PolicyBundle, run_lockstep, run_realtime, summary  # noqa: E402
+from ftnet.deploy.safety import SafetyCfg, check_state, clamp_targets  # noqa: E402
+from ftnet.deploy.sim_robot import SimRobot, SimRobotServer  # noqa: E402
+from ftnet.deploy.transport import UdpLink, check_address  # noqa: E402
+from ftnet.envs import go1  # noqa: E402
+from ftnet.envs.faults import FaultSpec, parse_faults  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+KP = np.array(go1.per_joint(go1.KP))
+
+
+def sdk():
+    """Unitree's SDK binding (.ci/run installs it; FTNET_REQUIRE_SDK makes its absence a failure)."""
+    try:
+        from unitree_legged_sdk import robot_interface
+    except ImportError:
+        if os.environ.get("FTNET_REQUIRE_SDK"):
+            pytest.fail("unitree_legged_sdk is missing: pip install --no-deps unitree-legged-sdk==3.8.20231105")
+        pytest.skip("unitree_legged_sdk is not installed")
+    return robot_interface
+
+
+def free_udp_port() -> int:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def crc_bitwise(data: bytes) -> int:
+    """The CRC as described, bit by bit: polynomial 0x04C11DB7, initial 0xFFFFFFFF, no final xor, over 32-bit
+    little-endian words, each fed most significant bit first."""
+    crc = 0xFFFFFFFF
+    for (w,) in struct.iter_unpack("<I", data):
+        for b in range(31, -1, -1):
+            top = crc >> 31
+            crc = (crc << 1) & 0xFFFFFFFF
+            if top ^ ((w >> b) & 1):
+                crc ^= 0x04C11DB7
+    return crc
+
+
+# --- the wire ---------------------------------------------------------------------------------------------------
+def test_crc_is_the_described_one():
+    rng = np.random.default_rng(0)
+    for n in (4, 8, 608, 800):
+        data = rng.integers(0, 256, n, dtype=np.uint8).tobytes()
+        assert crc32_core(data) == crc_bitwise(data)
+    assert crc32_core(bytes(4)) == crc_bitwise(bytes(4)) != 0
+
+
+def test_fixed_point_fields_saturate_instead_of_wrapping():
+    """200 N m would go out as -14336 (200 x 256 wraps an i16): it goes out as the largest, 127.996; Kp 2000 as
+    1023.97; Kd is truncated like the SDK's cast (2.1 -> 2.0625)."""
+    c = LowCmd()
+    c.tau[0], c.tau[1], c.kp[0], c.kd[0], c.kd[1] = 200.0, -200.0, 2000.0, 2.1, 5000.0
+    d = decode_low_cmd(encode_low_cmd(c))
+    assert d.tau[0] == pytest.approx(TAU_MAX) and d.tau[1] == pytest.approx(-TAU_MAX)
+    assert d.kp[0] == pytest.approx(KP_MAX) and d.kd[1] == pytest.approx(KD_MAX) and d.kd[0] == 2.0625
+
+
+def test_codec_against_the_sdk_binary():
+    """On loopback: the SDK's LowCmd decodes to what it was told (and is byte for byte what this codec encodes);
+    the SDK's GetRecv accepts this codec's LowState (sizes, offsets, scales, CRC); a corrupted one makes Recv()
+    return -3 and leaves the SDK's state as it was, and this codec rejects it too."""
+    ri = sdk()
+    robot_port, local_port = free_udp_port(), free_udp_port()
+    srv = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    srv.bind(("127.0.0.1", robot_port))
+    srv.settimeout(2.0)
+    udp = ri.UDP(0xFF, local_port, "127.0.0.1", robot_port)
+    cmd, st = ri.LowCmd(), ri.LowState()
+    udp.InitCmdData(cmd)
+    rng = np.random.default_rng(1)
+    ours = LowCmd()
+    for j in range(12):
+        m = cmd.motorCmd[j]
+        ours.mode[j], ours.q[j], ours.dq[j] = MODE_SERVO, rng.uniform(-2, 2), rng.uniform(-5, 5)
+        ours.tau[j], ours.kp[j], ours.kd[j] = rng.uniform(-20, 20), rng.uniform(0, 60), rng.uniform(0, 5)
+        m.mode, m.q, m.dq, m.tau, m.Kp, m.Kd = (int(ours.mode[j]), float(ours.q[j]), float(ours.dq[j]),
+                                                 float(ours.tau[j]), float(ours.kp[j]), float(ours.kd[j]))
+    udp.SetSend(cmd)
+    udp.Send()
+    pkt, _ = srv.recvfrom(4096)
+    assert len(pkt) == 614 and pkt[:3] == b"\xfe\xef\xff"
+    got = decode_low_cmd(pkt)
+    assert np.array_equal(got.mode, ours.mode)
+    assert np.allclose(got.q, ours.q, atol=1e-6) and np.allclose(got.dq, ours.dq, atol=1e-6)
+    assert np.all(np.abs(got.tau - ours.tau) < 1 / 256) and np.all(np.abs(got.kp - ours.kp) < 1 / 32)
+    assert np.all((ours.kd - got.kd >= 0) & (ours.kd - got.kd < 1 / 16))  # truncated
+    ours.q, ours.dq = ours.q.astype(np.float32).astype(np.float64), ours.dq.astype(np.float32).astype(np.float64)
+    assert encode_low_cmd(ours) == pkt  # the same bytes as the SDK's
+    state = LowState(quaternion=np.array([0.9, 0.1, -0.2, 0.3]), gyroscope=np.array([0.5, -1.5, 2.5]),
+                     accelerometer=np.array([0.1, 0.2, 9.7]), rpy=np.array([0.01, -0.02, 0.03]),
+                     q=rng.uniform(-2, 2, 12), dq=rng.uniform(-5, 5, 12), tau_est=rng.uniform(-20, 20, 12),
+                     foot_force=np.array([100.0, 200.0, 300.0, 400.0]), tick=123456,
+                     remote=encode_remote(Remote(frozenset({"start", "A"}), lx=0.25, ly=-0.5)))
+    state.mode[:] = MODE_SERVO
+    data = encode_low_state(state)
+    assert len(data) == 807
+    srv.sendto(data, ("127.0.0.1", local_port))
+    time.sleep(0.05)
+    assert udp.Recv() == 0
+    udp.GetRecv(st)
+    assert list(st.imu.quaternion) == pytest.approx([0.9, 0.1, -0.2, 0.3], abs=1e-6)
+    assert list(st.imu.gyroscope) == pytest.approx([0.5, -1.5, 2.5], abs=1e-6)
+    assert [st.motorState[j].q for j in range(12)] == pytest.approx(state.q, abs=1e-6)
+    assert [st.motorState[j].tauEst for j in range(12)] == pytest.approx(state.tau_est, abs=1 / 256)
+    assert list(st.footForce) == [100, 200, 300, 400] and st.tick == 123456
+    assert decode_remote(bytes(st.wirelessRemote)) == Remote(frozenset({"start", "A"}), lx=0.25, ly=-0.5)
+    bad = bytearray(data)
+    struct.pack_into("<I", bad, 755, 999)  # a changed tick, the CRC left as it was
+    srv.sendto(bytes(bad), ("127.0.0.1", local_port))
+    time.sleep(0.05)
+    assert udp.Recv() == -3
+    udp.GetRecv(st)
+    assert st.tick == 123456
+    with pytest.raises(BadPacket, match="CRC"):
+        decode_low_state(bytes(bad))
+    srv.close()
+
+
+def test_transports_refuse_any_address_but_the_loopback():
+    assert check_address("127.0.0.1") == "127.0.0.1"
+    with pytest.raises(ValueError, match="only 127.0.0.1"):
+        UdpLink("198.51.100.7", 8007)  # TEST-NET-2: refused before any socket is made
+
+
+# --- the simulated robot ------------------------------------------------------------------------------------------
+def test_the_motor_driver_law_is_the_training_models_pd():
+    """Servo commands with Kp 30 / 50 / 50, Kd 2, tau 0 give, step for step, the training model's position actuators
+    (the same doubles); mode 0 or Kp = Kd = 0 gives no torque."""
+    from ftnet.config import TerrainCfg
+    from ftnet.envs.scene import build_scene
+    from ftnet.envs.terrain import Terrain
+
+    robot = SimRobot()
+    m = build_scene(Terrain(TerrainCfg(kind="flat")))
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+    mujoco.mj_forward(m, d)
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        tgt = (np.asarray(go1.DEFAULT_JOINT_POS) + 0.3 * rng.standard_normal(12)).astype(np.float32).astype(float)
+        c = LowCmd()
+        c.mode[:], c.q[:], c.kp[:], c.kd[:] = MODE_SERVO, tgt, KP, go1.KD
+        robot.command(decode_low_cmd(encode_low_cmd(c)))
+        robot.step()
+        d.ctrl[:] = tgt
+        mujoco.mj_step(m, d)
+    assert np.array_equal(robot.data.qpos, d.qpos) and np.array_equal(robot.data.qvel, d.qvel)
+    robot.command(LowCmd())  # mode 0
+    robot.step()
+    assert np.all(robot.data.actuator_force == 0.0)
+
+
+def test_a_robot_side_failure_ignores_what_it_is_sent():
+    """FR_calf=0.0@0.1 on the simulated robot: from 0.1 s after its first command the FR calf produces no torque
+    whatever the command asks; the others still follow theirs. A stuck encoder reports the angle at its onset."""
+    robot = SimRobot(faults=parse_faults(["FR_calf=0.0@0.1", "FL_thigh:enc=stuck@0.1"]))
+    c = LowCmd()
+    c.mode[:], c.q[:], c.kp[:], c.kd[:] = MODE_SERVO, go1.DEFAULT_JOINT_POS, KP, go1.KD
+    c.q[2] += 0.5
+    robot.command(c)
+    for _ in range(40):  # 0.2 s
+        robot.step()
+    assert robot.data.actuator_force[2] == 0.0 and np.abs(robot.data.actuator_force[[1, 5, 8]]).max() > 0.1
+    stuck = robot.state().q[4]
+    for _ in range(20):
+        robot.step()
+    assert robot.state().q[4] == stuck and robot.data.qpos[7 + 4] != stuck
+
+
+# --- the deployment ----------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def bundle(tmp_path_factory) -> PolicyBundle:
+    """pretrained/go1_ft_acdr exported (play.py --export) with its deploy.json."""
+    from ftnet.registry import load_task
+
+    out = tmp_path_factory.mktemp("policy")
+    r = subprocess.run([sys.executable, str(ROOT / "play.py"), "--load_run", "pretrained/go1_ft_acdr", "--export",
+                        str(out), "--steps", "1", "--device", "cpu"], cwd=ROOT, capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    PolicyBundle.write_meta(out, load_task("go1_ft_acdr"))
+    return PolicyBundle(out)
+
+
+def lockstep_run(bundle, seconds: float, cmd_faults=(), robot=None, at_policy_start=None):
+    """A lockstep deployment over UDP on loopback; returns (controller, robot, the robot's data at the policy's
+    first step)."""
+    robot = robot or SimRobot()
+    server = SimRobotServer(robot, lockstep=True).start()
+    link = UdpLink("127.0.0.1", server.port)
+    ctrl = Controller(bundle, DeployCfg(comm_hz=1.0 / robot.dt), (0.35, 0.0, 0.0), list(cmd_faults), duration=seconds)
+    start = {}
+    step = ctrl.policy_step
+
+    def first_step(now):
+        if "data" not in start:
+            start["data"] = mujoco.MjData(robot.model)
+            mujoco.mj_copyData(start["data"], robot.model, robot.data)
+            if at_policy_start:
+                at_policy_start(robot)
+        step(now)
+
+    ctrl.policy_step = first_step
+    try:
+        run_lockstep(ctrl, link, 1.0 / robot.dt, seconds + 5.0)
+    finally:
+        link.close()
+        server.stop()
+    return ctrl, robot, start["data"]
+
+
+def sim2sim(bundle, faults, start, seconds, fault_cfg=None):
+    from ftnet.evaluation.sim2sim import Sim2Sim
+    from ftnet.registry import load_task
+
+    task = load_task("go1_ft_acdr")
+    task = dataclasses.replace(task, env=dataclasses.replace(
+        task.env, terrain=dataclasses.replace(task.env.terrain, kind="flat")))
+    s2s = Sim2Sim(bundle.path, task)
+    if fault_cfg is not None:
+        s2s.faults_cfg = fault_cfg
+    return s2s.run(seconds, (0.35, 0.0, 0.0), faults, start=start)
+
+
+def test_lockstep_deployment_replays_sim2sim_step_for_step(bundle):
+    """pretrained/go1_ft_acdr through the deploy path over UDP on loopback, the simulated robot's FR calf failing
+    completely 2 s into the policy (Eq. 7 and Eq. 9, as the env fails it): the same observations and trajectory,
+    bit for bit, as sim-to-sim from the same state for the 5 s; it walks on, and the state machine went passive,
+    stand-up, stand, policy, damping."""
+    def fail_in_2s(robot):
+        robot.faults.set_scripted([FaultSpec(2, 0.0, robot.fault_steps * robot.dt + 2.0)])
+
+    ctrl, robot, start = lockstep_run(bundle, 5.0, at_policy_start=fail_in_2s)
+    assert ctrl.states == ["passive", "standup", "stand", "policy", "damping"]
+    ref = sim2sim(bundle, parse_faults(["FR_calf=0.0@2"]), start, 5.0)
+    assert len(ref) == 250 and len(ctrl.records) == 250
+    for k in range(250):
+        assert ctrl.records[k]["obs"] == ref[k]["obs"], k
+    for k in range(249):  # a deploy record holds the state its step read, sim2sim's the state after it
+        assert np.array_equal(np.float32(ref[k]["joint_pos"]), np.float32(ctrl.records[k + 1]["q"])), k
+    assert not any(r["fell"] for r in ref)
+    out = summary(ctrl)
+    assert not out["fell"] and out["distance_m"] > 1.0 and out["safety_events"] == []
+
+
+def test_command_level_and_robot_side_failures_move_alike(bundle):
+    """The same complete FR calf failure 2 s into the policy, commanded (Kp, Kd, tau scaled by alpha = 0) to a
+    healthy simulated robot, or the robot's own (Eq. 7 alone here: a dead motor has no Eq. 9 stop on a real robot),
+    and sim-to-sim's Eq. 7 failure: the same motion, step for step."""
+    from ftnet.config import FaultCfg
+
+    eq7 = FaultCfg(s_thres=0.0)  # no calf is weaker than 0: Eq. 9 never applies
+    commanded, _, start = lockstep_run(bundle, 4.0, cmd_faults=parse_faults(["FR_calf=0.0@2"]))
+    robot = SimRobot(fault_cfg=eq7)
+    own, _, start2 = lockstep_run(bundle, 4.0, robot=robot, at_policy_start=lambda r: r.faults.set_scripted(
+        [FaultSpec(2, 0.0, r.fault_steps * r.dt + 2.0)]))
+    ref = sim2sim(bundle, parse_faults(["FR_calf=0.0@2"]), start, 4.0, fault_cfg=eq7)
+    assert [r["obs"] for r in commanded.records] == [r["obs"] for r in own.records] == [r["obs"] for r in ref]
+    assert commanded.records[150]["alpha"][2] == 0.0 and own.records[150]["alpha"][2] == 1.0
+
+
+def test_leg_kinematics_and_odometry_against_the_simulator(bundle):
+    """The feet from the joint angles equal MuJoCo's feet (any pose); walking, the trunk's height above its stance
+    feet and the distance by leg odometry are within 2 cm and 10 % of the simulator's."""
+    from ftnet.config import TerrainCfg
+    from ftnet.envs.scene import build_scene
+    from ftnet.envs.terrain import Terrain
+
+    m = build_scene(Terrain(TerrainCfg(kind="flat")))
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(2)
+    for _ in range(10):
+        d.qpos[:] = 0.0
+        d.qpos[3] = 1.0
+        d.qpos[7:19] = np.asarray(go1.DEFAULT_JOINT_POS) + 0.4 * rng.standard_normal(12)
+        mujoco.mj_kinematics(m, d)
+        feet = np.array([d.geom_xpos[m.geom(f).id] for f in go1.FEET]) - [0.0, 0.0, 0.023]
+        assert np.allclose(feet_in_body(d.qpos[7:19]), feet, atol=1e-12)
+    robot = SimRobot()
+    x0, truth = {}, []
+    state = robot.state
+
+    def state_and_truth():  # the trunk's true height with each state the robot reports
+        truth.append(float(robot.data.qpos[2]))
+        return state()
+
+    robot.state = state_and_truth
+    ctrl, robot, start = lockstep_run(bundle, 4.0, robot=robot, at_policy_start=lambda r: x0.update(
+        xy=r.data.qpos[0:2].copy(), n=len(truth)))
+    # record k read the state answered at policy tick k: the 4 k-th state since the policy started
+    pairs = [(r["height_est"], truth[x0["n"] - 1 + 4 * r["k"]]) for r in ctrl.records if r["height_est"] is not None]
+    err = np.abs(np.array(pairs)[:, 0] - np.array(pairs)[:, 1])
+    assert len(pairs) > 150 and np.mean(err) < 0.02, np.mean(err)
+    true = float(np.linalg.norm(robot.data.qpos[0:2] - x0["xy"]))
+    assert abs(ctrl.odometry.distance_m - true) < 0.1 * true, (ctrl.odometry.distance_m, true)
+    st = LowState(q=np.asarray(go1.DEFAULT_JOINT_POS, dtype=float))
+    assert trunk_height(st.q, st.quaternion, np.zeros(4, bool)) is None  # no foot down: no height
+
+
+# --- the safety layer ---------------------------------------------------------------------------------------------
+def test_targets_clamped_to_the_ranges_and_the_torque_band():
+    """By hand: a hip at q = 0, dq = 0 with Kp 30, limit 23.7: a target of 2.0 rad is first held to the range
+    plus the margin (0.863 + 0.2), then to the band, 23.7 / 30 = 0.79 rad (and a hair past, so the driver
+    saturates exactly); with dq = 1 and Kd 2 the band moves by Kd dq / Kp = 0.0667."""
+    q, dq = np.zeros(12), np.zeros(12)
+    q_des = np.asarray(go1.DEFAULT_JOINT_POS, dtype=float).copy()
+    q[0] = q_des[0] = 0.0
+    q_des[0] = 2.0
+    out = clamp_targets(q_des, q, dq, KP, np.full(12, 2.0))
+    assert out[0] == pytest.approx(23.7 / 30 * (1 + 1e-5))
+    dq[0] = 1.0
+    out = clamp_targets(q_des, q, dq, KP, np.full(12, 2.0))
+    assert out[0] == pytest.approx((23.7 * (1 + 1e-5) + 2.0) / 30)
+    small = q_des.copy()
+    small[0] = 0.5
+    assert clamp_targets(small, q, np.zeros(12), KP, np.full(12, 2.0))[0] == 0.5  # within both: untouched
+    far = np.asarray(go1.DEFAULT_JOINT_POS, dtype=float).copy()
+    far[2] = -0.5  # calf range upper -0.888: at most 0.2 past it
+    assert clamp_targets(far, far, np.zeros(12), KP, np.full(12, 2.0))[2] == pytest.approx(-0.688)
+
+
+def test_state_rules():
+    cfg = SafetyCfg()
+    level = np.array([1.0, 0.0, 0.0, 0.0])
+    assert check_state(np.zeros(12), level, cfg) is None
+    tipped = np.array([np.cos(0.65), np.sin(0.65), 0.0, 0.0])  # 1.3 rad about x
+    assert "tilt" in check_state(np.zeros(12), tipped, cfg)
+    fast = np.zeros(12)
+    fast[5] = 25.0  # calf limit 20.06 rad/s
+    assert "FL_calf" in check_state(fast, level, cfg)
+    assert "non-finite" in check_state(np.full(12, np.nan), level, cfg)
+
+
+class ScriptedLink:
+    """A link whose robot is a script: ``states(i)`` is the state of cycle i (None: nothing arrives)."""
+
+    def __init__(self, states):
+        self.states, self.i, self.sent = states, 0, []
+
+    def recv(self):
+        st = self.states(self.i)
+        self.i += 1
+        return st
+
+    def wait(self, timeout):
+        return self.recv()
+
+    def send(self, cmd):
+        self.sent.append(cmd)
+
+    def close(self):
+        pass
+
+
+def standing(tick: int, **kw) -> LowState:
+    st = LowState(q=np.asarray(go1.DEFAULT_JOINT_POS, dtype=float), tick=tick,
+                  foot_force=np.full(4, 300.0), **kw)
+    st.mode[:] = MODE_SERVO
+    return st
+
+
+@pytest.mark.parametrize("rule", ["stale", "tilt", "speed", "nan_action", "deadline", "estop", "select"])
+def test_each_rule_ends_in_damping(bundle, rule, monkeypatch):
+    """Each rule, triggered while the policy runs (a scripted robot standing still, 200 Hz lockstep), ends in damping
+    and says why; the commands from then on are damping (Kp 0, Kd > 0)."""
+    trigger = 800  # cycles: stand-up 2 s + hold 0.5 s end at 500
+    tipped = np.array([np.cos(0.7), np.sin(0.7), 0.0, 0.0])
+
+    def states(i):
+        if rule == "stale" and i >= trigger:
+            return standing(trigger)  # the tick stops advancing
+        st = standing(i * 5)
+        if i >= trigger:
+            if rule == "tilt":
+                st.quaternion = tipped
+            elif rule == "speed":
+                st.dq[7] = 40.0
+            elif rule == "estop":
+                st.remote = encode_remote(Remote(frozenset({"L2", "B"})))
+            elif rule == "select":
+                st.remote = encode_remote(Remote(frozenset({"select"})))
+        return st
+
+    ctrl = Controller(bundle, DeployCfg(comm_hz=200.0), (0.0, 0.0, 0.0), duration=20.0)
+    if rule == "nan_action":
+        actor = bundle.actor
+        monkeypatch.setattr(bundle, "actor", lambda o, e: torch.full((1, 12), float("nan"))
+                            if ctrl.t >= trigger / 200 else actor(o, e))
+    link = ScriptedLink(states)
+    if rule == "deadline":
+        ctrl.policy_step = (lambda step: (lambda now: step(now) if now < trigger / 200 else None))(ctrl.policy_step)
+
+        def on_tick(i, now):
+            ctrl.check_deadline(now)
+    else:
+        on_tick = None
+    run_lockstep(ctrl, link, 200.0, 6.0, on_tick=on_tick)
+    assert "policy" in ctrl.states and ctrl.states[-1] == "damping"
+    why = ctrl.events[-1]["why"]
+    expect = {"stale": "stale state", "tilt": "tilt", "speed": "RR_thigh", "nan_action": "non-finite action",
+              "deadline": "missed policy deadline", "estop": "e-stop", "select": "e-stop"}[rule]
+    assert expect in why, why
+    last = link.sent[-1]
+    assert np.all(last.kp == 0.0) and np.all(last.kd > 0.0)
+
+
+def test_sigint_damps_before_it_ends(bundle):
+    """Ctrl-C in a real-time run: damping is sent before the threads stop."""
+    robot = SimRobot()
+    server = SimRobotServer(robot).start()
+    link = UdpLink("127.0.0.1", server.port)
+    ctrl = Controller(bundle, DeployCfg(), duration=30.0)
+    calls = [0]
+
+    def keyboard(c):
+        calls[0] += 1
+        if calls[0] == 50:  # 0.5 s in, the operator presses Ctrl-C
+            raise KeyboardInterrupt
+
+    try:
+        run_realtime(ctrl, link, 10.0, keyboard=keyboard)
+    finally:
+        link.close()
+        server.stop()
+    assert ctrl.events[-1]["why"] == "SIGINT" and ctrl.states[-1] == "damping"
+    assert robot.cmd.kp.max() == 0.0 and robot.cmd.kd.min() > 0.0  # the robot's last command damps
+
+
+def test_realtime_three_rates(bundle):
+    """A short real-time run against the simulated robot in real time: the three activities at their own rates
+    (communication 500 Hz, policy 50 Hz, adaptor 25 Hz), with loose tolerances (CI has 2 cores)."""
+    robot = SimRobot()
+    server = SimRobotServer(robot).start()
+    link = UdpLink("127.0.0.1", server.port)
+    ctrl = Controller(bundle, DeployCfg(adaptor_hz=25.0), (0.35, 0.0, 0.0), duration=2.0)
+    try:
+        run_realtime(ctrl, link, 30.0)
+    finally:
+        link.close()
+        server.stop()
+    out = summary(ctrl)
+    assert out["states"] == ["passive", "standup", "stand", "policy", "damping"]
+    assert 250 < out["rate_hz"]["comm"] < 550, out["timing"]
+    assert 35 < out["rate_hz"]["policy"] < 55, out["timing"]
+    assert 17 < out["rate_hz"]["adaptor"] < 28, out["timing"]
+    assert out["policy_steps"] > 60 and not out["fell"]
+
+
+def test_the_runtime_needs_no_training_stack():
+    """The runtime's modules and deploy.py's robot path import neither warp, mujoco_warp nor rsl-rl (nor MuJoCo):
+    they install on the robot's computer."""
+    code = ("import sys; sys.argv = ['deploy.py']; import ftnet.deploy.runtime, ftnet.deploy.transport; import deploy; "
+            "print(sorted(m for m in ('warp', 'mujoco_warp', 'rsl_rl', 'mujoco') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r.stdout + r.stderr
+
+
+def test_deploy_command_walks_on_through_a_failure(tmp_path, bundle):
+    """The done-when run, shortened: deploy.py --robot sim with FR_calf=0.0 during the policy, lockstep (fast and
+    exact on 2 cores): it walks on, ends with one line, and writes summary.json (fell, distance, the states in
+    order, each thread's rate), log.json and the plots."""
+    out = tmp_path / "deploy"
+    r = subprocess.run([sys.executable, "deploy.py", "--load_run", str(bundle.path), "--robot", "sim", "--lockstep",
+                        "--fault", "FR_calf=0.0@1.5", "--duration", "4", "--log", str(out)], cwd=ROOT,
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    last = r.stdout.strip().splitlines()[-1]
+    assert last.startswith("[ftnet] walked") and "summary.json" in last
+    s = json.loads((out / "summary.json").read_text())
+    assert s["fell"] is False and s["distance_m"] > 0.8
+    assert s["states"] == ["passive", "standup", "stand", "policy", "damping"]
+    assert set(s["rate_hz"]) == {"comm", "policy", "adaptor"} and s["rate_hz"]["policy"] == pytest.approx(50.0)
+    assert (out / "log.json").is_file() and (out / "velocity.png").is_file() and (out / "gait.png").is_file()
+    r = subprocess.run([sys.executable, "deploy.py", "--load_run", str(bundle.path), "--robot", "go1"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "--robot_ip" in r.stderr  # no default robot address
