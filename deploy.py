@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> dict:
                    help="the foot sensors' raw units per newton (default: the simulated robot's; calibrate a Go1)")
     p.add_argument("--max_s", type=float, default=600.0, help="end the run after this long whatever happens")
     p.add_argument("--log", default="out/deploy", help="where the log, summary.json and the plots go")
-    p.add_argument("--plot", action="store_true", default=True, help="velocity and gait plots (default on)")
+    p.add_argument("--no_plot", action="store_true", help="no velocity and gait plots (play.py's figures)")
     args = p.parse_args(argv)
 
     from ftnet.deploy.runtime import FOOT_RAW_PER_NEWTON
@@ -181,7 +181,7 @@ def main(argv: list[str] | None = None) -> dict:
     result.update(load_run=args.load_run, robot=args.robot, model=args.model if args.robot == "sim" else None,
                   lockstep=args.lockstep, cmd=list(cmd), wall_s=time.monotonic() - t0,
                   robot_faults=args.robot_fault, fault=args.fault, adaptor_hz=cfg.adaptor_hz)
-    write_log(out, ctrl, result, plot=args.plot)
+    write_log(out, ctrl, result, plot=not args.no_plot)
     print(f"[ftnet] {'FELL' if result['fell'] else 'walked'}: {result['policy_s']:.1f} s of policy, "
           f"{result['distance_m']:.2f} m (leg odometry), states {' > '.join(result['states'])}, rates comm "
           f"{_hz(result['rate_hz']['comm'])} policy {_hz(result['rate_hz']['policy'])} adaptor "

@@ -200,6 +200,37 @@ def test_a_robot_side_failure_ignores_what_it_is_sent():
     assert robot.state().q[4] == stuck and robot.data.qpos[7 + 4] != stuck
 
 
+def test_unitree_sdk_drives_the_simulated_robot():
+    """Unitree's own client on loopback: its commands reach the simulated robot (a servo target of +0.3 rad on the
+    FR thigh moves that joint), and every state it gets back passes its CRC, with the tick advancing."""
+    ri = sdk()
+    robot = SimRobot()
+    server = SimRobotServer(robot, port=free_udp_port()).start()
+    udp = ri.UDP(0xFF, free_udp_port(), "127.0.0.1", server.port)
+    cmd, st = ri.LowCmd(), ri.LowState()
+    udp.InitCmdData(cmd)
+    target = np.asarray(go1.DEFAULT_JOINT_POS, dtype=float)
+    target[1] += 0.3
+    ticks, bad = [], 0
+    try:
+        for _ in range(400):  # 0.8 s at 500 Hz
+            for j in range(12):
+                m = cmd.motorCmd[j]
+                m.mode, m.q, m.dq, m.tau, m.Kp, m.Kd = MODE_SERVO, float(target[j]), 0.0, 0.0, float(KP[j]), 2.0
+            udp.SetSend(cmd)
+            udp.Send()
+            time.sleep(0.002)
+            got = udp.Recv()
+            bad += got == -3
+            if got == 0:
+                udp.GetRecv(st)
+                ticks.append(st.tick)
+    finally:
+        server.stop()
+    assert bad == 0 and len(ticks) > 300 and ticks[-1] > ticks[0] + 500  # ms of simulated time
+    assert abs(robot.data.qpos[7 + 1] - target[1]) < 0.1 and abs(st.motorState[1].q - target[1]) < 0.1
+
+
 # --- the deployment ----------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def bundle(tmp_path_factory) -> PolicyBundle:
@@ -435,6 +466,23 @@ def test_each_rule_ends_in_damping(bundle, rule, monkeypatch):
     assert expect in why, why
     last = link.sent[-1]
     assert np.all(last.kp == 0.0) and np.all(last.kd > 0.0)
+
+
+def test_the_remote_starts_steers_and_stops(bundle):
+    """Without --duration the operator drives: the remote's start stands the robot up, start again runs the policy,
+    the left stick's forward push commands v_x (0.5 of 1.0 m/s), select stops it."""
+    def states(i):
+        buttons = frozenset({"start"}) if i in (10, 700) else frozenset({"select"}) if i >= 900 else frozenset()
+        ly = 0.5 if 750 <= i < 900 else 0.0
+        return dataclasses.replace(standing(i * 5), remote=encode_remote(Remote(buttons, ly=ly)))
+
+    ctrl = Controller(bundle, DeployCfg(comm_hz=200.0), (0.0, 0.0, 0.0))
+    link = ScriptedLink(states)
+    cmds = []
+    run_lockstep(ctrl, link, 200.0, 5.0, on_tick=lambda i, now: cmds.append(ctrl.cmd.copy()))
+    assert ctrl.states == ["passive", "standup", "stand", "policy", "damping"]
+    assert [e["why"] for e in ctrl.events if "state" in e][:3] == ["remote: start", "standing", "remote: start"]
+    assert cmds[800][0] == pytest.approx(0.5) and ctrl.events[-1]["why"] == "remote: e-stop"
 
 
 def test_sigint_damps_before_it_ends(bundle):
