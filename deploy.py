@@ -28,13 +28,10 @@ ROOT = Path(__file__).resolve().parent
 sys.path[:0] = [str(ROOT / "src"), str(ROOT)]
 os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")
 
-from ftnet.deploy.runtime import BUNDLE_META, Controller, DeployCfg, PolicyBundle, run_lockstep, run_realtime, summary  # noqa: E402
+from ftnet import cli  # noqa: E402
+from ftnet.deploy.runtime import (BUNDLE_META, Controller, DeployCfg, PolicyBundle, run_lockstep,  # noqa: E402
+                                  run_realtime, summary)
 from ftnet.deploy.safety import SafetyCfg  # noqa: E402
-
-
-def fail(message: str):
-    print(f"error: {message}", file=sys.stderr)
-    raise SystemExit(2)
 
 
 def bundle_for(load_run: str, out: Path, checkpoint: int) -> Path:
@@ -44,34 +41,22 @@ def bundle_for(load_run: str, out: Path, checkpoint: int) -> Path:
     run = Path(load_run)
     if (run / "adaptor.pt").is_file() and (run / BUNDLE_META).is_file():
         return run
-    from ftnet import cli
-
     if not run.is_dir():
-        cli.fail_missing_path(load_run) if cli.looks_like_path(load_run) else fail(f"{load_run} is not a directory")
+        cli.fail_missing_path(load_run) if cli.looks_like_path(load_run) else cli.fail(f"{load_run} is not a directory")
     task, ckpt = cli.task_and_checkpoint(None, load_run, "logs", checkpoint)
     if task.train.adaptor is None:
-        fail(f"{ckpt} is a {task.name} policy, without the adaptor E_phi that deployment needs")
+        cli.fail(f"{ckpt} is a {task.name} policy, without the adaptor E_phi that deployment needs")
     dest = out / "policy"
     r = subprocess.run([sys.executable, str(ROOT / "play.py"), "--load_run", load_run, "--checkpoint", str(checkpoint),
                         "--export", str(dest), "--steps", "1", "--device", "cpu"], capture_output=True, text=True)
     if r.returncode != 0:
-        fail(f"exporting {ckpt} failed:\n{r.stderr[-1500:]}")
+        cli.fail(f"exporting {ckpt} failed:\n{r.stderr[-1500:]}")
     PolicyBundle.write_meta(dest, task)
     estimator = ckpt.parent / "reestablish.pt"  # E_phi^R and the leg readout, for the log (fit_reestablish)
     if estimator.is_file():
         shutil.copy(estimator, dest / "reestablish.pt")
     print(f"[ftnet] exported {ckpt} ({task.name}) to {dest}", flush=True)
     return dest
-
-
-def parse_cmd(text: str) -> tuple[float, float, float]:
-    try:
-        v = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        v = ()
-    if len(v) != 3:
-        fail(f"--cmd must be vx,vy,wz, got {text!r}")
-    return v
 
 
 def keyboard_reader():
@@ -128,19 +113,19 @@ def main(argv: list[str] | None = None) -> dict:
         faults = parse_faults(args.fault)
         robot_faults = parse_faults(args.robot_fault)
     except ValueError as e:
-        fail(f"--fault: {e}")
+        cli.fail(f"--fault: {e}")
     if args.robot == "go1" and not args.robot_ip:
-        fail("--robot go1 needs --robot_ip: the robot's address is yours to give (there is no default)")
+        cli.fail("--robot go1 needs --robot_ip: the robot's address is yours to give (there is no default)")
     if args.robot == "go1" and (args.lockstep or args.robot_fault):
-        fail("--lockstep and --robot_fault are for --robot sim")
+        cli.fail("--lockstep and --robot_fault are for --robot sim")
     if args.duration is None and args.lockstep:
-        fail("--lockstep runs without an operator: give --duration")
+        cli.fail("--lockstep runs without an operator: give --duration")
     out = Path(args.log)
     out.mkdir(parents=True, exist_ok=True)
     bundle = PolicyBundle(bundle_for(args.load_run, out, args.checkpoint))
     meta = bundle.meta
     foot = args.foot_raw_per_newton or FOOT_RAW_PER_NEWTON
-    cmd = parse_cmd(args.cmd)
+    cmd = cli.parse_cmd(args.cmd)
 
     server = robot = None
     if args.robot == "sim":
@@ -157,7 +142,7 @@ def main(argv: list[str] | None = None) -> dict:
         try:
             link = SdkLink(args.robot_ip, args.robot_port, args.local_port)
         except (ImportError, ValueError) as e:
-            fail(str(e))
+            cli.fail(str(e))
         where = f"Go1 at {args.robot_ip}:{args.robot_port} (Unitree SDK)"
     comm_hz = args.comm_hz or (1.0 / robot.dt if args.lockstep else 500.0)
     cfg = DeployCfg(comm_hz=comm_hz, adaptor_hz=args.adaptor_hz, foot_raw_per_newton=foot,

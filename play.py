@@ -29,16 +29,6 @@ from ftnet.envs.faults import FAULT_SYNTAX, parse_faults  # noqa: E402
 from ftnet.envs.math import quat_yaw  # noqa: E402
 
 
-def parse_cmd(text: str) -> tuple[float, float, float]:
-    try:
-        vals = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        vals = ()
-    if len(vals) != 3:
-        cli.fail(f"--cmd must be three numbers vx,vy,wz (m/s, m/s, rad/s), got {text!r}")
-    return vals  # type: ignore[return-value]
-
-
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     cli.add_common_args(p)
@@ -117,7 +107,7 @@ def main(argv: list[str] | None = None) -> dict:
         cli.fail(f"--num_envs must be at least 1, got {num_envs}")
     if args.steps < 1:
         cli.fail(f"--steps must be at least 1, got {args.steps}")
-    cmd = parse_cmd(args.cmd) if args.cmd else None
+    cmd = cli.parse_cmd(args.cmd) if args.cmd else None
     try:
         faults = parse_faults(args.fault)
     except ValueError as e:

@@ -72,6 +72,17 @@ def with_reward_weights(env_cfg, weights: dict[str, float]):
     return dataclasses.replace(env_cfg, rewards=dataclasses.replace(r, weights={**r.weights, **weights}))
 
 
+def parse_cmd(text: str) -> tuple[float, float, float]:
+    """``--cmd vx,vy,wz`` (m/s, m/s, rad/s); exit 2 on anything else."""
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        vals = ()
+    if len(vals) != 3:
+        fail(f"--cmd must be three numbers vx,vy,wz (m/s, m/s, rad/s), got {text!r}")
+    return vals  # type: ignore[return-value]
+
+
 def fail(message: str) -> "NoReturn":  # noqa: F821
     """Print ``message`` and exit with status 2 (a user error)."""
     print(f"error: {message}", file=sys.stderr)

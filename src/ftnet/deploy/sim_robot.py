@@ -14,8 +14,8 @@ own position actuators, term for term (the same doubles), so a deployment replay
 It answers every LowCmd with a LowState: IMU (quaternion, gyroscope, accelerometer from the trunk's velocity change,
 rpy), joints (q, dq, tauEst), foot forces in the sensors' raw units (the touch sensors' newtons times
 ``foot_raw_per_newton``, rounded up: a raw reading above threshold x scale is then exactly a force above the
-threshold, as the env decides contact), a tick (ms of simulated time) and the wireless-remote bytes (``press``). Real time
-(default): the physics runs on its own clock and each command is answered at once with the newest state.
+threshold, as the env decides contact), a tick (ms of simulated time) and the wireless-remote bytes (``press``).
+Real time (default): the physics runs on its own clock and each command is answered at once with the newest state.
 ``--lockstep``: each command advances the physics by exactly one step before it is answered (a virtual clock: a
 client's schedule then fixes the whole run).
 

@@ -218,11 +218,7 @@ def main(argv: list[str] | None = None) -> dict:
     if args.terrain != "task":
         task = dataclasses.replace(task, env=dataclasses.replace(
             task.env, terrain=dataclasses.replace(task.env.terrain, kind=args.terrain)))
-    try:
-        cmd = tuple(float(v) for v in args.cmd.split(","))
-        assert len(cmd) == 3
-    except (ValueError, AssertionError):
-        cli.fail(f"--cmd must be vx,vy,wz, got {args.cmd!r}")
+    cmd = cli.parse_cmd(args.cmd)
     try:
         faults = parse_faults(args.fault)
     except ValueError as e:
