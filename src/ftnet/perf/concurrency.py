@@ -1,5 +1,5 @@
 """Trainings side by side on one card: ``train.py`` processes started together, the steps per second they make
-together (as ``scripts/screen.py`` runs a study)."""
+together (as ``python -m ftnet.evaluation.screen`` runs a study)."""
 
 from __future__ import annotations
 
