@@ -165,7 +165,8 @@ def main(argv: list[str] | None = None) -> dict:
     result = summary(ctrl)
     result.update(load_run=args.load_run, robot=args.robot, model=args.model if args.robot == "sim" else None,
                   lockstep=args.lockstep, cmd=list(cmd), wall_s=time.monotonic() - t0,
-                  robot_faults=args.robot_fault, fault=args.fault, adaptor_hz=cfg.adaptor_hz)
+                  robot_faults=args.robot_fault, fault=args.fault, adaptor_hz=cfg.adaptor_hz,
+                  bad_packets=link.bad_packets)
     write_log(out, ctrl, result, plot=not args.no_plot)
     print(f"[ftnet] {'FELL' if result['fell'] else 'walked'}: {result['policy_s']:.1f} s of policy, "
           f"{result['distance_m']:.2f} m (leg odometry), states {' > '.join(result['states'])}, rates comm "

@@ -246,8 +246,6 @@ def task_and_checkpoint(task_name: str | None, load_run: str | None, logdir: str
     ``logdir`` (the task's experiment), or a directory such as ``pretrained/go1_ft``; given a directory and no
     ``task_name``, the task is the one its checkpoint was trained on. A task that does not match the checkpoint's
     is refused later, when the checkpoint is loaded (exit 2)."""
-    if load_run is not None and looks_like_path(load_run) and not Path(load_run).is_dir():
-        fail_missing_path(load_run)
     if task_name is None and load_run is not None and Path(load_run).is_dir():
         ckpt = resolve_checkpoint(Path(load_run), checkpoint)
         trained_on = checkpoint_task(ckpt)

@@ -47,7 +47,6 @@ from ftnet.envs.faults import FaultSpec, FaultState
 from ftnet.envs.layout import compose_policy_obs
 from ftnet.envs.math import quat_rotate_inverse
 
-STATES = ("passive", "standup", "stand", "policy", "damping")
 FOOT_RAW_PER_NEWTON = 10.0
 """The simulated robot's foot-force scale, raw units per newton (a standing Go1's 31 N a foot reads 312). A real
 Go1's sensors have their own: calibrate (docs/deploy.md) and pass it to deploy.py (``--foot_raw_per_newton``)."""

@@ -63,7 +63,6 @@ class SimRobot:
     def __init__(self, model: str = "ftnet", faults: list[FaultSpec] | None = None, seed: int = 0,
                  foot_raw_per_newton: float = FOOT_RAW_PER_NEWTON, fault_cfg: FaultCfg = FaultCfg()) -> None:
         self.model = build_scene(Terrain(TerrainCfg(kind="flat")), variant=model)
-        self.model_name = model
         self.data = mujoco.MjData(self.model)
         m = self.model
         self.dt = float(m.opt.timestep)

@@ -14,10 +14,14 @@ from __future__ import annotations
 
 import ipaddress
 import os
+import select
 import socket
+import time
 
-from ftnet.deploy.codec import (BadPacket, LowCmd, LowState, decode_low_state, encode_low_cmd, LOW_STATE_SIZE,
-                                NUM_MOTORS)
+import numpy as np
+
+from ftnet.deploy.codec import (KD_MAX, KP_MAX, LOW_STATE_SIZE, NUM_MOTORS, TAU_MAX, BadPacket, LowCmd, LowState,
+                                decode_low_state, encode_low_cmd)
 
 LOOPBACK_ONLY_ENV = "FTNET_LOOPBACK_ONLY"
 
@@ -47,7 +51,6 @@ class UdpLink:
         self.sock.bind((local_host, int(local_port)))
         self.sock.setblocking(False)
         self.bad_packets = 0
-        self.sent = 0
 
     @property
     def local_port(self) -> int:
@@ -55,7 +58,6 @@ class UdpLink:
 
     def send(self, cmd: LowCmd) -> None:
         self.sock.sendto(encode_low_cmd(cmd), self.target)
-        self.sent += 1
 
     def recv(self) -> LowState | None:
         newest = None
@@ -73,8 +75,6 @@ class UdpLink:
 
     def wait(self, timeout: float) -> LowState | None:
         """Block up to ``timeout`` s for a LowState (lockstep: the simulated robot answers every command)."""
-        import select
-
         newest = self.recv()
         if newest is not None:
             return newest
@@ -104,12 +104,8 @@ class SdkLink:
         self.state = robot_interface.LowState()
         self.udp.InitCmdData(self.cmd)
         self.bad_packets = 0
-        self.sent = 0
 
     def send(self, cmd: LowCmd) -> None:
-        from ftnet.deploy.codec import KD_MAX, KP_MAX, TAU_MAX
-        import numpy as np
-
         tau = np.clip(cmd.tau, -TAU_MAX, TAU_MAX)  # the SDK's fixed-point fields wrap too: saturate first
         kp, kd = np.clip(cmd.kp, 0.0, KP_MAX), np.clip(cmd.kd, 0.0, KD_MAX)
         for j in range(NUM_MOTORS):
@@ -118,11 +114,8 @@ class SdkLink:
             m.tau, m.Kp, m.Kd = float(tau[j]), float(kp[j]), float(kd[j])
         self.udp.SetSend(self.cmd)
         self.udp.Send()
-        self.sent += 1
 
     def recv(self) -> LowState | None:
-        import numpy as np
-
         got = self.udp.Recv()
         if got == -3:
             self.bad_packets += 1
@@ -142,8 +135,6 @@ class SdkLink:
                         remote=bytes(s.wirelessRemote))
 
     def wait(self, timeout: float) -> LowState | None:
-        import time
-
         end = time.monotonic() + timeout
         while True:
             st = self.recv()
