@@ -40,10 +40,15 @@ def bundle_for(load_run: str, out: Path, checkpoint: int) -> Path:
     an export of its checkpoint into ``out/policy`` (on this machine: play.py --export, which needs the training
     stack; on the robot's computer, copy an exported folder instead)."""
     run = Path(load_run)
-    if (run / "adaptor.pt").is_file() and (run / BUNDLE_META).is_file():
+    if (run / BUNDLE_META).is_file() and any((run / f"adaptor{ext}").is_file() for ext in (".pt", ".onnx")):
         return run
     if not run.is_dir():
         cli.fail_missing_path(load_run) if cli.looks_like_path(load_run) else cli.fail(f"{load_run} is not a directory")
+    try:
+        import torch  # noqa: F401
+    except ImportError:
+        cli.fail(f"{load_run} is not an exported policy (deploy.json, adaptor.onnx, actor.onnx), and exporting one "
+                 "needs the training stack: export it on a PC (docs/deploy.md, the onboard runtime) and copy the folder")
     task, ckpt = cli.task_and_checkpoint(None, load_run, "logs", checkpoint)
     if task.train.adaptor is None:
         cli.fail(f"{ckpt} is a {task.name} policy, without the adaptor E_phi that deployment needs")
@@ -136,18 +141,22 @@ def main(argv: list[str] | None = None) -> dict:
                         "would-be targets are logged and plotted (targets.png)")
     p.add_argument("--rt_priority", type=int, default=None, metavar="N",
                    help="the communication thread under SCHED_FIFO at priority N and the memory locked, where the OS "
-                        "allows (default: 50 for --robot go1, off for --robot sim); summary.json says what was granted")
+                        "allows (default: off; on loopback it stalled the policy and adaptor threads up to 0.35 s, "
+                        "docs/deploy.md); summary.json says what was granted")
     p.add_argument("--torque_fraction", type=float, default=1.0,
                    help="keep each motor's PD torque within this share of its effort limit (1.0: the training env's "
                         "clip; lower for a softer first stand)")
     p.add_argument("--max_s", type=float, default=None, help="end the run after this long: a walking robot stands, "
                    "then damps (default: 600 s for --robot sim, never for --robot go1)")
+    p.add_argument("--backend", choices=("auto", "torchscript", "onnx"), default="auto",
+                   help="how the networks run: TorchScript (needs torch) or ONNX (needs onnxruntime: the robot's "
+                        "onboard runtime); default: TorchScript where torch is installed")
     p.add_argument("--log", default="out/deploy", help="where the log, summary.json and the plots go")
     p.add_argument("--no_plot", action="store_true", help="no velocity and gait plots (play.py's figures)")
     args = p.parse_args(argv)
 
     from ftnet.deploy.runtime import FOOT_RAW_PER_NEWTON
-    from ftnet.envs.faults import parse_faults
+    from ftnet.envs.fault_specs import parse_faults
 
     try:
         faults = parse_faults(args.fault)
@@ -167,7 +176,10 @@ def main(argv: list[str] | None = None) -> dict:
         cli.fail("--lockstep runs without an operator: give --duration")
     out = Path(args.log)
     out.mkdir(parents=True, exist_ok=True)
-    bundle = PolicyBundle(bundle_for(args.load_run, out, args.checkpoint))
+    try:
+        bundle = PolicyBundle(bundle_for(args.load_run, out, args.checkpoint), args.backend)
+    except (FileNotFoundError, ImportError) as e:
+        cli.fail(str(e))
     meta = bundle.meta
     foot = args.foot_raw_per_newton or FOOT_RAW_PER_NEWTON
     cmd = cli.parse_cmd(args.cmd)
@@ -199,8 +211,11 @@ def main(argv: list[str] | None = None) -> dict:
     cfg = DeployCfg(comm_hz=comm_hz, adaptor_hz=args.adaptor_hz, foot_raw_per_newton=foot, dry_run=args.dry_run,
                     contacts=contacts,
                     safety=SafetyCfg(max_tilt=float(meta.get("max_tilt", 1.2)), torque_fraction=args.torque_fraction))
-    ctrl = Controller(bundle, cfg, cmd, faults, duration=args.duration, use_remote=True)
-    print(f"[ftnet] deploying {bundle.path} ({meta['task']}) on the {where}: "
+    try:
+        ctrl = Controller(bundle, cfg, cmd, faults, duration=args.duration, use_remote=True)
+    except ValueError as e:
+        cli.fail(f"--fault: {e}")
+    print(f"[ftnet] deploying {bundle.path} ({meta['task']}, {bundle.backend}) on the {where}: "
           f"{'lockstep' if args.lockstep else 'real time'}, comm {comm_hz:g} Hz, policy {cfg.policy_hz:g} Hz, adaptor "
           f"{cfg.adaptor_hz:g} Hz" + (f", {args.duration:g} s of policy" if args.duration else
                                       "; s Enter (or R1 + R2 + A on the remote): stand up, again: start the policy; "
@@ -212,7 +227,7 @@ def main(argv: list[str] | None = None) -> dict:
         else:
             run_realtime(ctrl, link, max_s, keyboard=None if args.duration else keyboard_reader(),
                          status=terminal_status, log_file=out / "log.jsonl",
-                         rt_priority=args.rt_priority if args.rt_priority is not None else (50 if args.robot == "go1" else None))
+                         rt_priority=args.rt_priority)
     finally:
         link.close()
         if server is not None:

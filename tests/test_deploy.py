@@ -29,7 +29,7 @@ from ftnet.deploy.estimate import feet_in_body, trunk_height  # noqa: E402
 from ftnet.deploy.runtime import Controller, DeployCfg, PolicyBundle, run_lockstep, run_realtime, summary  # noqa: E402
 from ftnet.deploy.safety import SafetyCfg, check_state, clamp_targets  # noqa: E402
 from ftnet.deploy.sim_robot import SimRobot, SimRobotServer  # noqa: E402
-from ftnet.deploy.transport import UdpLink, check_address  # noqa: E402
+from ftnet.deploy.transport import UdpLink, check_address, free_udp_port  # noqa: E402
 from ftnet import go1  # noqa: E402
 from ftnet.envs.faults import FaultSpec, parse_faults  # noqa: E402
 
@@ -46,14 +46,6 @@ def sdk():
             pytest.fail("unitree_legged_sdk is missing: pip install --no-deps unitree-legged-sdk==3.8.20231105")
         pytest.skip("unitree_legged_sdk is not installed")
     return robot_interface
-
-
-def free_udp_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 def crc_bitwise(data: bytes) -> int:
@@ -411,7 +403,7 @@ def test_targets_within_the_sdks_joint_limits_and_a_torque_fraction():
 def test_hardware_rules_trip_on_range_temperature_and_battery():
     """A joint 0.2 rad past the SDK's limits (a calf at -2.95: 0.229 past -2.721) trips, one on its stop (a dead
     calf at -2.83: 0.109 past) does not; a motor at 80 C trips (limit 75); a battery at 5 % trips (limit 10), at 0 %
-    it counts as not reported."""
+    it counts as not reported; a motor reporting its overheat mode trips."""
     cfg, level = SafetyCfg(), np.array([1.0, 0.0, 0.0, 0.0])
     q = np.asarray(go1.DEFAULT_JOINT_POS, dtype=float).copy()
     assert check_state(np.zeros(12), level, cfg, q=q, temperature=np.full(12, 40.0), soc=80.0) is None
@@ -422,6 +414,10 @@ def test_hardware_rules_trip_on_range_temperature_and_battery():
     hot = np.full(12, 40.0)
     hot[7] = 80.0
     assert check_state(np.zeros(12), level, cfg, temperature=hot) == "RR_thigh motor at 80 C past 75"
+    mode = np.full(12, MODE_SERVO)
+    assert check_state(np.zeros(12), level, cfg, motor_mode=mode) is None
+    mode[5] = 0x08  # comm.h: MotorState.mode, overheat
+    assert check_state(np.zeros(12), level, cfg, motor_mode=mode) == "FL_calf motor in overheat mode (0x08)"
     assert check_state(np.zeros(12), level, cfg, soc=5.0) == "battery at 5 % below 10"
     assert check_state(np.zeros(12), level, cfg, soc=0.0) is None
 
@@ -482,7 +478,7 @@ def standing(tick: int, **kw) -> LowState:
     return st
 
 
-@pytest.mark.parametrize("rule", ["stale", "tilt", "speed", "nan_action", "deadline", "estop", "select"])
+@pytest.mark.parametrize("rule", ["stale", "tilt", "speed", "overheat", "nan_action", "deadline", "estop", "select"])
 def test_each_rule_ends_in_damping(bundle, rule, monkeypatch):
     """Each rule, triggered while the policy runs (a scripted robot standing still, 200 Hz lockstep), ends in damping
     and says why; the commands from then on are damping (Kp 0, Kd > 0)."""
@@ -498,6 +494,8 @@ def test_each_rule_ends_in_damping(bundle, rule, monkeypatch):
                 st.quaternion = tipped
             elif rule == "speed":
                 st.dq[7] = 40.0
+            elif rule == "overheat":
+                st.mode[4] = 0x08
             elif rule == "estop":
                 st.remote = encode_remote(Remote(frozenset({"L2", "B"})))
             elif rule == "select":
@@ -507,7 +505,7 @@ def test_each_rule_ends_in_damping(bundle, rule, monkeypatch):
     ctrl = Controller(bundle, DeployCfg(comm_hz=200.0), (0.0, 0.0, 0.0), duration=20.0)
     if rule == "nan_action":
         actor = bundle.actor
-        monkeypatch.setattr(bundle, "actor", lambda o, e: torch.full((1, 12), float("nan"))
+        monkeypatch.setattr(bundle, "actor", lambda o, e: np.full((1, 12), np.nan, dtype=np.float32)
                             if ctrl.t >= trigger / 200 else actor(o, e))
     link = ScriptedLink(states)
     if rule == "deadline":
@@ -520,7 +518,8 @@ def test_each_rule_ends_in_damping(bundle, rule, monkeypatch):
     run_lockstep(ctrl, link, 200.0, 6.0, on_tick=on_tick)
     assert "policy" in ctrl.states and ctrl.states[-1] == "damping"
     why = ctrl.events[-1]["why"]
-    expect = {"stale": "stale state", "tilt": "tilt", "speed": "RR_thigh", "nan_action": "non-finite action",
+    expect = {"stale": "stale state", "tilt": "tilt", "speed": "RR_thigh",
+              "overheat": "FL_thigh motor in overheat mode", "nan_action": "non-finite action",
               "deadline": "missed policy deadline", "estop": "e-stop", "select": "e-stop"}[rule]
     assert expect in why, why
     last = link.sent[-1]
@@ -637,6 +636,48 @@ def test_realtime_three_rates(bundle):
     assert out["policy_steps"] > 60 and not out["fell"]
 
 
+def test_commanded_weak_motors_as_the_fault_model_has_them():
+    """The runtime's own weak motors (numpy, for the onboard runtime without torch) against the fault model's
+    FaultState, step by step: FR_calf at alpha 0.3 from 2.0 s (policy step 100 at 50 Hz), RL_hip named twice (the
+    later, alpha 0 from 0.5 s, step 25, holds), every other motor at 1."""
+    from ftnet.deploy.runtime import CommandFaults
+    from ftnet.envs.faults import FaultState
+
+    specs = parse_faults(["FR_calf=0.3@2", "RL_hip=0.5@1", "RL_hip=0.0@0.5"])
+    ours, ref = CommandFaults(specs, 0.02), FaultState(1, "cpu", 0.02)
+    ref.set_scripted(specs)
+    assert ours._state is None  # weak motors alone: no torch on this path
+    q = np.asarray(go1.DEFAULT_JOINT_POS)
+    for k in range(0, 200):
+        got = ours.update(k, q)
+        ref.update(torch.tensor([k]), torch.tensor(q, dtype=torch.float32)[None])
+        assert np.array_equal(got, ref.strength[0].double().numpy()), k
+        want = np.ones(12)
+        want[2] = 0.3 if k >= 100 else 1.0
+        want[9] = 0.0 if k >= 25 else 1.0
+        assert np.allclose(got, want), k
+
+
+def test_the_onnx_models_drive_as_the_torchscript_ones(bundle, tmp_path):
+    """The ONNX backend (the onboard runtime's) against TorchScript on the same exported policy: E_phi and pi agree
+    within 1e-5 on random inputs, and a lockstep run's every logged step, replayed through ONNX, gives its actions
+    within 1e-4 (ftnet.deploy.replay --backend onnx)."""
+    from ftnet.deploy.replay import replay
+
+    onnx = PolicyBundle(bundle.path, "onnx")
+    assert bundle.backend == "torchscript" and onnx.backend == "onnx"
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        hist = rng.normal(size=(1, 30, 49)).astype(np.float32)
+        o = rng.normal(size=(1, 49)).astype(np.float32)
+        e_ts, e_ox = bundle.adaptor(hist), onnx.adaptor(hist)
+        assert e_ts.dtype == e_ox.dtype == np.float32 and np.allclose(e_ts, e_ox, atol=1e-5)
+        assert np.allclose(bundle.actor(o, e_ts), onnx.actor(o, e_ts), atol=1e-5)
+    ctrl, _, _ = lockstep_run(bundle, 2.0)
+    r = replay(ctrl.records, onnx, tol=1e-4)
+    assert r["steps"] == 100 and r["first_action_divergence"] is None and r["max_action_diff"] < 1e-4
+
+
 def test_the_runtime_needs_no_training_stack():
     """The runtime's modules and deploy.py's robot path import neither warp, mujoco_warp nor rsl-rl (nor MuJoCo):
     they install on the robot's computer."""
@@ -682,6 +723,65 @@ def test_a_robot_that_never_answers_is_an_error(bundle, tmp_path):
     assert r.returncode == 6, r.stdout + r.stderr[-2000:]
     assert f"no state from Go1 at 127.0.0.1:{port}" in r.stdout
     assert json.loads((tmp_path / "summary.json").read_text())["ending"] == "no state"
+
+
+def onboard_python() -> str:
+    """The onboard runtime's interpreter: a Python 3.8 virtual environment with deploy-requirements.txt and the SDK,
+    without torch (.ci/run makes it and sets FTNET_ONBOARD_PYTHON; FTNET_REQUIRE_ONBOARD makes its absence a
+    failure)."""
+    py = os.environ.get("FTNET_ONBOARD_PYTHON")
+    if not py:
+        if os.environ.get("FTNET_REQUIRE_ONBOARD"):
+            pytest.fail("FTNET_ONBOARD_PYTHON is not set (.ci/run makes the onboard environment)")
+        pytest.skip("no onboard environment (FTNET_ONBOARD_PYTHON)")
+    return py
+
+
+def test_the_onboard_runtime_walks_the_simulated_robot_through_a_failure(bundle, tmp_path):
+    """The robot's computer as Unitree ships it runs Python 3.8 and no torch: deploy.py there, through Unitree's SDK
+    and the ONNX models, drives the simulated robot (real time, 127.0.0.1) as an operator would: the remote's start
+    chord stands it up, the chord again starts the policy at 0.35 m/s, the FR calf is cut 3 s in (alpha 0, commanded),
+    and it walks on until --max_s, then stands and damps: exit 0, "walked", no fall, no safety event."""
+    py = onboard_python()
+    probe = subprocess.run([py, "-c", "import sys, importlib.util as u; print(sys.version_info[:2] == (3, 8), "
+                            "u.find_spec('torch') is None, u.find_spec('onnxruntime') is not None)"],
+                           capture_output=True, text=True, timeout=60)
+    assert probe.stdout.split() == ["True", "True", "True"], probe.stdout + probe.stderr
+    robot = SimRobot()
+    server = SimRobotServer(robot, port=free_udp_port()).start()
+    out = tmp_path / "onboard"
+    proc = subprocess.Popen([py, "deploy.py", "--load_run", str(bundle.path), "--robot", "go1", "--robot_ip",
+                             "127.0.0.1", "--robot_port", str(server.port), "--local_port", str(free_udp_port()),
+                             "--fault", "FR_calf=0.0@3", "--cmd", "0.35,0,0", "--max_s", "13", "--log", str(out),
+                             "--no_plot"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            stdin=subprocess.DEVNULL)
+    def press_the_chord() -> None:
+        robot.press(Remote(frozenset({"R1", "R2", "A"})))
+        time.sleep(0.3)
+        robot.press(Remote())
+
+    try:
+        t0 = time.monotonic()
+        while not any("client" in e for e in server.events) and time.monotonic() - t0 < 60.0:
+            time.sleep(0.05)  # the first command: the runtime is up and sending (zero torque)
+        time.sleep(2.0)  # the fresh robot, motors off, has folded down and lies still, as an operator would wait
+        press_the_chord()  # stand up (2 s)
+        time.sleep(3.0)
+        press_the_chord()  # the policy
+        stdout, stderr = proc.communicate(timeout=90)
+    finally:
+        proc.kill()
+        server.stop()
+    assert proc.returncode == 0, stdout[-2000:] + stderr[-2000:]
+    assert "onnx" in stdout and "[ftnet] walked" in stdout
+    s = json.loads((out / "summary.json").read_text())
+    assert s["runtime"]["python"].startswith("3.8.") and s["runtime"]["backend"] == "onnx"
+    assert s["states"] == ["passive", "standup", "stand", "policy", "stand", "damping"], s["states"]
+    assert not s["fell"] and s["safety_events"] == [] and s["policy_s"] > 5.0 and s["distance_m"] > 1.0
+    records = json.loads((out / "log.json").read_text())["records"]
+    cut = [r for r in records if r["t"] >= 3.0]
+    assert cut and all(r["alpha"][2] == 0.0 for r in cut) and all(r["alpha"][2] == 1.0 for r in records if r["t"] < 2.9)
+    assert sum(r["t"] >= 3.0 for r in records) > 100  # it walked on three legs for 2 s and more
 
 
 class FlakyLink:

@@ -19,7 +19,7 @@ ALLOWED = {
     # a deployment: the robot's constants, the observation layout, the fault model and, for the simulated robot,
     # the scene; never learning or evaluation (its runtime must run without the training stack)
     "ftnet.deploy": {"ftnet.config", "ftnet.cli", "ftnet.go1", "ftnet.envs.layout", "ftnet.envs.math",
-                     "ftnet.envs.faults", "ftnet.envs.scene", "ftnet.envs.terrain"},
+                     "ftnet.envs.faults", "ftnet.envs.fault_specs", "ftnet.envs.scene", "ftnet.envs.terrain"},
     # the configs do not import what they configure: only the robot's constants, the bottom floor
     "ftnet.config": {"ftnet.go1"},
     "ftnet.capture": set(),

@@ -1,6 +1,8 @@
 """What train.py and play.py share: argument parsing, device choice, run directories, checkpoints.
 
 User errors (unknown task, bad arguments, missing runs) exit with status 2 and a message that names the problem.
+torch, the tasks and the configs are imported where a function needs them: deploy.py's robot path uses this module
+on the robot's own computer (Python 3.8, numpy alone).
 """
 
 from __future__ import annotations
@@ -12,13 +14,12 @@ import os
 import re
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 os.environ.setdefault("GIT_PYTHON_REFRESH", "quiet")  # rsl_rl imports GitPython; no git binary is fine
 
-import torch
-
-from ftnet.registry import UnknownTaskError, load_task
-from ftnet.config import TaskCfg
+if TYPE_CHECKING:
+    from ftnet.config import TaskCfg
 
 CPU_DEFAULT_NUM_ENVS = 16
 """Worlds used on a CPU when --num_envs is not given (mujoco_warp on CPU is single-threaded)."""
@@ -103,6 +104,7 @@ def add_common_args(p: argparse.ArgumentParser) -> None:
 
 
 def resolve_task(name: str) -> TaskCfg:
+    from ftnet.registry import UnknownTaskError, load_task
     try:
         return load_task(name)
     except UnknownTaskError as e:
@@ -111,6 +113,7 @@ def resolve_task(name: str) -> TaskCfg:
 
 def resolve_device(device: str | None) -> str:
     """The requested device, or cuda:0 when CUDA is available, else cpu."""
+    import torch
     if device is None:
         return "cuda:0" if torch.cuda.is_available() else "cpu"
     try:
@@ -148,6 +151,7 @@ MATMUL_PRECISIONS = ("highest", "high", "medium")
 
 def setup_torch(device: str, matmul_precision: str = "highest") -> None:
     """One thread on the CPU; float32 matmuls at ``matmul_precision`` ("high": TF32 on CUDA)."""
+    import torch
     if device == "cpu":
         torch.set_num_threads(1)  # measured ~9x faster than the default on 2 cores for these small networks
     if matmul_precision not in MATMUL_PRECISIONS:
@@ -220,6 +224,7 @@ def resolve_checkpoint(run_dir: Path, checkpoint: int) -> Path:
 
 def checkpoint_task(path: Path) -> str | None:
     """The task a checkpoint was trained on (its "task" entry), or None."""
+    import torch
     try:
         loaded = torch.load(path, map_location="cpu", weights_only=False)
     except Exception as e:  # a truncated or foreign file: say which
@@ -230,6 +235,7 @@ def checkpoint_task(path: Path) -> str | None:
 def checkpoint_seed(path: Path) -> int | None:
     """The seed a checkpoint was trained with: its "seed" entry, else the ``config.json`` that train.py wrote
     beside it (``env.seed``), else None."""
+    import torch
     loaded = torch.load(path, map_location="cpu", weights_only=False)
     if isinstance(loaded, dict) and loaded.get("seed") is not None:
         return int(loaded["seed"])
@@ -258,6 +264,7 @@ def task_and_checkpoint(task_name: str | None, load_run: str | None, logdir: str
 
 def card_name(device: str) -> str:
     """The card a figure was measured on, for its JSON: the CUDA device's name, or "cpu"."""
+    import torch
     return torch.cuda.get_device_name(device) if device.startswith("cuda") else "cpu"
 
 

@@ -22,8 +22,10 @@ Faults on hardware (``faults``): a healthy robot's motor weakened in software, a
 and tau scaled by alpha (the PD torque then stays within alpha times the limit, since the targets keep the PD
 torque within the limit); encoder faults applied to o_t. Their onsets count from the policy's start.
 
-This module imports torch, numpy and the configs, never warp, mujoco_warp or rsl-rl: it runs on the robot's own
-computer (``pip install ftnet[deploy]``).
+The runtime computes in numpy (float32, the env's arithmetic) and runs the two networks through a backend: the
+TorchScript models (adaptor.pt, actor.pt) where torch is installed, else the ONNX models (adaptor.onnx,
+actor.onnx) through onnxruntime. It needs numpy alone besides (never torch, the configs, warp, mujoco_warp or
+rsl-rl) and imports on Python 3.8: it runs on the robot's own computer (docs/deploy.md, the onboard runtime).
 """
 
 from __future__ import annotations
@@ -33,22 +35,23 @@ import gc
 import json
 import math
 import os
+import platform
 import queue
 import threading
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import numpy as np
-import torch
+from types import SimpleNamespace
 
-from ftnet.config import ObservationsCfg
+import numpy as np
+
 from ftnet.deploy.codec import MODE_SERVO, LowCmd, LowState, decode_remote
 from ftnet.deploy.contacts import FootCalibration, fit
 from ftnet.deploy.estimate import LegOdometry, trunk_height
 from ftnet.deploy.safety import EFFORT, SafetyCfg, check_state, clamp_targets, tilt
 from ftnet import go1
-from ftnet.envs.faults import FaultSpec, FaultState
+from ftnet.envs.fault_specs import FaultSpec
 from ftnet.envs.layout import compose_policy_obs
 from ftnet.envs.math import quat_rotate_inverse
 
@@ -61,6 +64,9 @@ ones are L2 + A, L2 + B, start, select, and R1 or R2 alone), so that a habit fro
 policy."""
 BUNDLE_META = "deploy.json"
 """The file beside adaptor.pt and actor.pt that says how the policy sees the robot (written by deploy.py)."""
+BACKENDS = ("torchscript", "onnx")
+"""How the two networks run: TorchScript (adaptor.pt, actor.pt; needs torch) or ONNX (adaptor.onnx, actor.onnx;
+needs onnxruntime)."""
 
 
 @dataclass(frozen=True)
@@ -96,39 +102,81 @@ class DeployCfg:
     safety: SafetyCfg = field(default_factory=SafetyCfg)
 
 
-class PolicyBundle:
-    """An exported policy: adaptor.pt (history (1, N, 49) -> e), actor.pt ((o_t, e) -> a) and deploy.json (the task's
-    observation settings, action scale, default pose, gains)."""
+def _torch():
+    """torch, or None where it is not installed (the robot's onboard runtime)."""
+    try:
+        import torch
+    except ImportError:
+        return None
+    return torch
 
-    def __init__(self, path: str | Path) -> None:
+
+class _TorchScriptModel:
+    """A TorchScript module called on numpy float32 arrays (one thread's worth of torch)."""
+
+    def __init__(self, file: Path) -> None:
+        self.torch = _torch()
+        self.module = self.torch.jit.load(str(file)).eval()
+
+    def __call__(self, *xs: np.ndarray) -> np.ndarray:
+        with self.torch.inference_mode():
+            return self.module(*(self.torch.from_numpy(x) for x in xs)).numpy()
+
+
+class _OnnxModel:
+    """An ONNX model under onnxruntime, on one thread (its inputs by position)."""
+
+    def __init__(self, file: Path) -> None:
+        import onnxruntime as ort
+
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads, opts.inter_op_num_threads = 1, 1
+        self.session = ort.InferenceSession(str(file), opts, providers=["CPUExecutionProvider"])
+        self.names = [i.name for i in self.session.get_inputs()]
+
+    def __call__(self, *xs: np.ndarray) -> np.ndarray:
+        return self.session.run(None, dict(zip(self.names, xs)))[0]
+
+
+class PolicyBundle:
+    """An exported policy: E_phi (history (1, N, 49) -> e) and pi ((o_t, e) -> a), each as TorchScript (adaptor.pt,
+    actor.pt) and ONNX (adaptor.onnx, actor.onnx), and deploy.json (the task's observation settings, action scale,
+    default pose, gains). ``backend``: one of :data:`BACKENDS`, or "auto": TorchScript where torch is installed
+    (bit for bit the training stack's numbers), else ONNX. Both models take and return numpy float32 arrays."""
+
+    def __init__(self, path: str | Path, backend: str = "auto") -> None:
         path = Path(path)
-        missing = [f for f in ("adaptor.pt", "actor.pt", BUNDLE_META) if not (path / f).is_file()]
+        if backend == "auto":
+            backend = "torchscript" if _torch() is not None and (path / "actor.pt").is_file() else "onnx"
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be auto or one of {', '.join(BACKENDS)}, got {backend!r}")
+        ext, model = {"torchscript": (".pt", _TorchScriptModel), "onnx": (".onnx", _OnnxModel)}[backend]
+        missing = [f for f in ("adaptor" + ext, "actor" + ext, BUNDLE_META) if not (path / f).is_file()]
         if missing:
             raise FileNotFoundError(f"{path} lacks {', '.join(missing)} (deploy.py --load_run RUN writes them)")
-        self.path = path
-        self.adaptor = torch.jit.load(str(path / "adaptor.pt")).eval()
-        self.actor = torch.jit.load(str(path / "actor.pt")).eval()
+        self.path, self.backend = path, backend
+        self.adaptor = model(path / ("adaptor" + ext))
+        self.actor = model(path / ("actor" + ext))
         self.meta = json.loads((path / BUNDLE_META).read_text())
-        self.obs_cfg = ObservationsCfg(**self.meta["observations"])
+        self.obs_cfg = SimpleNamespace(**self.meta["observations"])  # ObservationsCfg's fields, as the task set them
         self.action_scale = float(self.meta["action_scale"])
         self.clip_actions = float(self.meta["clip_actions"])
         self.history_length = int(self.meta["history_length"])
         self.default = np.asarray(self.meta["default_joint_pos"], dtype=np.float64)
         self.kp = np.asarray(self.meta["kp"], dtype=np.float64)
         self.kd = np.asarray(self.meta["kd"], dtype=np.float64)
-        self._default_t = torch.tensor(self.default, dtype=torch.float32)
+        self.default32 = self.default.astype(np.float32)
         oc = self.obs_cfg
-        self._cmd_scale = torch.tensor([oc.lin_vel_scale, oc.lin_vel_scale, oc.ang_vel_scale])
-        self._gravity = torch.tensor([[0.0, 0.0, -1.0]])
+        self._cmd_scale = np.array([oc.lin_vel_scale, oc.lin_vel_scale, oc.ang_vel_scale], dtype=np.float32)
+        self._gravity = np.array([[0.0, 0.0, -1.0]], dtype=np.float32)
         self.warm_up()
 
     def warm_up(self, calls: int = 3) -> None:
-        """Run both models a few times on zeros: a TorchScript module's first calls optimise it (tens of ms), which
-        must not happen inside the 500 Hz loop."""
-        with torch.inference_mode():
-            for _ in range(calls):
-                e = self.adaptor(torch.zeros(1, self.history_length, 49))
-                self.actor(torch.zeros(1, 49), e)
+        """Run both models a few times on zeros: a model's first calls optimise or allocate (tens of ms), which must
+        not happen inside the 500 Hz loop."""
+        for _ in range(calls):
+            e = self.adaptor(np.zeros((1, self.history_length, 49), dtype=np.float32))
+            self.actor(np.zeros((1, 49), dtype=np.float32), e)
 
     @staticmethod
     def write_meta(path: str | Path, task) -> Path:
@@ -142,15 +190,75 @@ class PolicyBundle:
         out.write_text(json.dumps(meta, indent=1))
         return out
 
-    def observe(self, state: LowState, cmd: np.ndarray, last_action: torch.Tensor, contact: np.ndarray) -> torch.Tensor:
-        """o_t (49,) from a LowState, scaled as in training, before any encoder fault (the same float32 arithmetic
-        as the env's and sim-to-sim's)."""
-        f32 = dict(dtype=torch.float32)
-        quat = torch.tensor(state.quaternion, **f32).unsqueeze(0)
+    def observe(self, state: LowState, cmd: np.ndarray, last_action: np.ndarray, contact: np.ndarray) -> np.ndarray:
+        """o_t (49,) float32 from a LowState, scaled as in training, before any encoder fault (the env's definition,
+        :func:`ftnet.envs.layout.compose_policy_obs`, in float32 as sim-to-sim computes it)."""
+        f32 = np.float32
+        quat = np.asarray(state.quaternion, dtype=f32)[None]
         gravity = quat_rotate_inverse(quat, self._gravity)[0]  # projected gravity, trunk frame
-        return compose_policy_obs(self.obs_cfg, torch.tensor(state.gyroscope, **f32), gravity,
-                                  torch.tensor(cmd, **f32), torch.tensor(state.q, **f32), torch.tensor(state.dq, **f32),
-                                  last_action, torch.tensor(contact), self._default_t, self._cmd_scale)
+        return compose_policy_obs(self.obs_cfg, np.asarray(state.gyroscope, dtype=f32), gravity,
+                                  np.asarray(cmd, dtype=f32), np.asarray(state.q, dtype=f32),
+                                  np.asarray(state.dq, dtype=f32), last_action, np.asarray(contact), self.default32,
+                                  self._cmd_scale)
+
+
+class CommandFaults:
+    """Faults commanded to a healthy robot (Sec. IV's hardware failures), as :class:`ftnet.envs.faults.FaultState`
+    evaluates them for one world at policy step k: a weak motor (Eq. 7) has strength alpha from its onset step
+    round(onset_s / dt) on, 1 before. Weak motors are computed here in numpy (the robot's runtime has no torch); the
+    other kinds (intermittent motors, encoder faults) go through FaultState itself, which needs torch. A lock
+    cannot be commanded to a healthy motor."""
+
+    def __init__(self, specs: list[FaultSpec], dt: float) -> None:
+        for spec in specs:
+            if spec.kind == "lock":
+                raise ValueError("a lock cannot be commanded to a healthy motor: --fault LEG_JOINT=lock is for the "
+                                 "simulated robot (python -m ftnet.deploy.sim_robot --fault)")
+        self.specs = list(specs)
+        self.encoder_faults = any(s.kind.startswith("enc_") for s in specs)
+        self._state = None
+        if any(s.kind != "weak" for s in specs):
+            torch = _torch()
+            if torch is None:
+                kinds = sorted({s.kind for s in specs if s.kind != "weak"})
+                raise ValueError(f"commanded {', '.join(kinds)} faults need torch (the onboard runtime commands weak "
+                                 "motors, ALPHA faults, alone)")
+            from ftnet.envs.faults import FaultState
+
+            self.torch, self._state = torch, FaultState(1, "cpu", dt)
+            self._state.set_scripted(self.specs)
+            self.generator = torch.Generator().manual_seed(0)
+        # alpha in float32, as the fault model holds it (a commanded 0.3 scales the gains by float32(0.3))
+        alpha, onset = np.ones(go1.NUM_JOINTS, dtype=np.float32), np.full(go1.NUM_JOINTS, np.iinfo(np.int64).max)
+        for s in specs:  # a joint named twice keeps the later fault, as FaultState's script does
+            if s.kind == "weak":
+                alpha[s.joint], onset[s.joint] = s.alpha, int(round(s.onset_s / dt))
+        self._alpha, self._onset = alpha, onset
+        self.strength = np.ones(go1.NUM_JOINTS)
+
+    def restart(self) -> None:
+        """The policy starts again: every fault from its onset."""
+        if self._state is not None:
+            self._state.restart(self.torch.ones(1, dtype=self.torch.bool))
+
+    def update(self, k: int, q: np.ndarray) -> np.ndarray:
+        """The motor strengths (12,) in force at policy step ``k``, the joints at ``q``."""
+        if self._state is None:
+            self.strength = np.where(k >= self._onset, self._alpha, np.float32(1.0)).astype(np.float64)
+        else:
+            t = self.torch
+            self._state.update(t.tensor([k]), t.tensor(q, dtype=t.float32)[None], self.generator)
+            self.strength = self._state.strength[0].double().numpy()
+        return self.strength
+
+    def corrupt(self, o: np.ndarray, k: int, q: np.ndarray, default32: np.ndarray, pos_scale: float) -> np.ndarray:
+        """o_t with the encoder faults in force at step ``k`` (FaultState.corrupt)."""
+        if not self.encoder_faults:
+            return o
+        t = self.torch
+        out = self._state.corrupt(t.from_numpy(o)[None], t.tensor([k]), t.tensor(q, dtype=t.float32)[None],
+                                  t.from_numpy(default32), pos_scale, self.generator)
+        return out[0].numpy()
 
 
 @dataclass
@@ -192,21 +300,14 @@ class Controller:
         self.targets = bundle.default.copy()
         self._standup_from = None
         self._mode_since = 0.0
-        self.action = torch.zeros(go1.NUM_JOINTS)
-        self.history: torch.Tensor | None = None
-        self.latent: torch.Tensor | None = None
+        self.action = np.zeros(go1.NUM_JOINTS, dtype=np.float32)
+        self.history: np.ndarray | None = None
+        self.latent: np.ndarray | None = None
         self.policy_steps = 0
         self._last_action_t = None
-        for spec in faults or []:
-            if spec.kind == "lock":
-                raise ValueError("a lock cannot be commanded to a healthy motor: --fault LEG_JOINT=lock is for the "
-                                 "simulated robot (python -m ftnet.deploy.sim_robot --fault)")
-        dt = 1.0 / cfg.policy_hz
-        self.faults = FaultState(1, "cpu", dt)
-        self.faults.set_scripted(list(faults or []))
+        self.faults = CommandFaults(list(faults or []), 1.0 / cfg.policy_hz)
         self.fault_specs = list(faults or [])
         self.strength = np.ones(go1.NUM_JOINTS)
-        self.generator = torch.Generator().manual_seed(0)
         self.odometry = LegOdometry()
         self.records: list[dict] = []
         self.timing = {"comm": Timing(), "policy": Timing(), "adaptor": Timing()}
@@ -241,7 +342,7 @@ class Controller:
         if mode == "policy":
             self.policy_start = self.t
             self._policy_t0 = None  # the first policy step's time: the faults' onsets count from it
-            self.faults.restart(torch.ones(1, dtype=torch.bool))
+            self.faults.restart()
 
     def start(self, why: str = "operator") -> None:
         """The operator's start: passive -> stand up; standing -> policy."""
@@ -308,7 +409,8 @@ class Controller:
             # the range rule from the standing pose on: a stand-up starts wherever the robot lies, which a fall or a
             # passive drop can leave past the SDK's limits (a collapsed simulated robot's thigh at 3.2 rad)
             q = st.q if self.mode in ("stand", "policy") else None
-            why = check_state(st.dq, st.quaternion, self.cfg.safety, q=q, temperature=st.temperature, soc=st.soc)
+            why = check_state(st.dq, st.quaternion, self.cfg.safety, q=q, temperature=st.temperature, soc=st.soc,
+                              motor_mode=st.mode)
             if why:
                 self.trip(why)
 
@@ -403,12 +505,11 @@ class Controller:
     def adaptor_step(self, now: float) -> None:
         """e = E_phi(history), swapped in whole (the policy step reads either the old or the new one)."""
         with self.lock:
-            history = None if self.history is None else self.history.clone()
+            history = self.history  # never written in place: each policy step makes a new array
         if history is None:
             return
         self.timing["adaptor"].tick(now)
-        with torch.inference_mode():
-            latent = self.bundle.adaptor(history.unsqueeze(0))
+        latent = self.bundle.adaptor(history[None])
         with self.lock:
             self.latent = latent
 
@@ -428,30 +529,25 @@ class Controller:
         b = self.bundle
         # in raw units: a force above the env's threshold (the simulated robot rounds its raw readings up)
         contact = self.contacts.contact(st.foot_force)
-        with torch.inference_mode():
-            o = b.observe(st, cmd, last_action, contact)
-            q_true = torch.tensor(st.q, dtype=torch.float32).unsqueeze(0)
-            self.faults.update(torch.tensor([k]), q_true, self.generator)  # this thread's alone
-            strength = self.faults.strength[0].double().numpy()
-            if self.faults.encoder_faults:
-                o = self.faults.corrupt(o.unsqueeze(0), torch.tensor([k]), q_true, b._default_t,
-                                        b.obs_cfg.dof_pos_scale, self.generator)[0]
-            o = torch.clamp(o, -b.obs_cfg.clip, b.obs_cfg.clip)
-            if history is None:  # no past yet: its first observation stands in, as in the env
-                history = o.expand(b.history_length, -1).clone()
-                latent = b.adaptor(history.unsqueeze(0))
-            action = b.actor(o.unsqueeze(0), latent)[0]
-        if not bool(torch.isfinite(action).all()):
+        o = b.observe(st, cmd, last_action, contact)
+        strength = self.faults.update(k, st.q)  # this thread's alone
+        o = self.faults.corrupt(o, k, st.q, b.default32, b.obs_cfg.dof_pos_scale)
+        o = np.clip(o, np.float32(-b.obs_cfg.clip), np.float32(b.obs_cfg.clip))
+        if history is None:  # no past yet: its first observation stands in, as in the env
+            history = np.repeat(o[None], b.history_length, axis=0)
+            latent = b.adaptor(history[None])
+        action = b.actor(o[None], latent)[0]
+        if not bool(np.isfinite(action).all()):
             self.trip("non-finite action")
             return
-        action = torch.clamp(action, -b.clip_actions, b.clip_actions)
+        action = np.clip(action, np.float32(-b.clip_actions), np.float32(b.clip_actions))
         # q_d = q_default + action_scale * a in float32, as the env computes it (the wire carries float32 too)
-        targets = (b._default_t + b.action_scale * action).double().numpy()
+        targets = (b.default32 + np.float32(b.action_scale) * action).astype(np.float64)
         with self.lock:
             if self.mode != "policy":  # stopped while it computed: the targets are not used
                 return
             self.strength, self.action, self.targets = strength, action, targets
-            self.history = torch.cat([o.unsqueeze(0), history[:-1]])
+            self.history = np.concatenate([o[None], history[:-1]])
             if self.latent is None:
                 self.latent = latent
             self._last_action_t = now
@@ -599,13 +695,17 @@ def run_realtime(ctrl: Controller, link, max_s: float | None, keyboard=None, no_
               "policy": (1.0 / cfg.policy_hz, ctrl.policy_step), "adaptor": (1.0 / cfg.adaptor_hz, ctrl.adaptor_step)}
     threads = {name: threading.Thread(target=loop, args=(name, *b), daemon=True, name=f"ftnet-{name}")
                for name, b in bodies.items()}
-    threads_before = torch.get_num_threads()
-    torch.set_num_threads(1)  # a many-threaded op can take 50 ms under load; one thread, 0.1 ms
+    torch = _torch() if ctrl.bundle.backend == "torchscript" else None
+    threads_before = torch.get_num_threads() if torch is not None else None
+    if torch is not None:
+        torch.set_num_threads(1)  # a many-threaded op can take 50 ms under load; one thread, 0.1 ms
     gc_was_on = gc.isenabled()
     gc.collect()
     gc.freeze()  # what exists now is never scanned again
     gc.disable()  # no collector pause mid-run (reference counting still frees what the loops drop)
-    ctrl.runtime = {"torch_threads": 1, "gc": "frozen and off during the run", "watchdog_limits_s": limits}
+    ctrl.runtime = {"python": platform.python_version(), "backend": ctrl.bundle.backend,
+                    "torch_threads": 1 if torch is not None else None,
+                    "gc": "frozen and off during the run", "watchdog_limits_s": limits}
     if rt_priority is not None:
         ctrl.runtime["mlockall"] = _lock_memory()
     writer = None
@@ -695,7 +795,8 @@ def run_realtime(ctrl: Controller, link, max_s: float | None, keyboard=None, no_
             ctrl.record_sink = None
             lines.put(_END)
             writer.join(timeout=5.0)
-        torch.set_num_threads(threads_before)
+        if torch is not None:
+            torch.set_num_threads(threads_before)
         gc.unfreeze()
         if gc_was_on:
             gc.enable()
@@ -766,7 +867,7 @@ def status_line(ctrl: Controller) -> str:
     for k, t in ctrl.timing.items():
         recent = t.periods[-int(ctrl.cfg.comm_hz if k == "comm" else 50):]
         rates.append(f"{k} {1.0 / np.mean(recent):.0f}" if recent else f"{k} -")
-    e = "-" if latent is None else f"{float(torch.linalg.norm(latent)):.2f}"
+    e = "-" if latent is None else f"{float(np.linalg.norm(latent)):.2f}"
     tick = "-" if st is None else str(st.tick)
     if ctrl.cfg.dry_run:
         mode = f"DRY {mode}"

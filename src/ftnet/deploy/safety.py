@@ -70,6 +70,10 @@ class SafetyCfg:
     battery firmware reports 0) and is not checked."""
 
 
+OVERHEAT_MODE = 0x08
+"""A motor's reported working mode when it protects itself from heat (``MotorState.mode`` in Unitree's
+unitree_legged_sdk ``comm.h``: servo 0x0A, damping 0x00, overheat 0x08): it no longer follows its command."""
+
 JOINT_LOW = np.array([go1.JOINT_RANGE[j][0] for j in go1.JOINT_TYPES] * 4)
 JOINT_HIGH = np.array([go1.JOINT_RANGE[j][1] for j in go1.JOINT_TYPES] * 4)
 EFFORT = np.array(go1.per_joint(go1.EFFORT_LIMIT))
@@ -103,9 +107,10 @@ def tilt(quaternion: np.ndarray) -> float:
 
 
 def check_state(dq: np.ndarray, quaternion: np.ndarray, cfg: SafetyCfg, q: np.ndarray | None = None,
-                temperature: np.ndarray | None = None, soc: float | None = None) -> str | None:
+                temperature: np.ndarray | None = None, soc: float | None = None,
+                motor_mode: np.ndarray | None = None) -> str | None:
     """The reason to damp now, from one state (non-finite values, tilt, joint speed and, where given, a joint past
-    the SDK's limits, a motor's temperature, the battery), or None."""
+    the SDK's limits, a motor's temperature or its overheat mode (:data:`OVERHEAT_MODE`), the battery), or None."""
     if not (np.all(np.isfinite(dq)) and np.all(np.isfinite(quaternion))):
         return "non-finite state"
     if q is not None:
@@ -118,6 +123,9 @@ def check_state(dq: np.ndarray, quaternion: np.ndarray, cfg: SafetyCfg, q: np.nd
     if temperature is not None and np.max(temperature[:12]) > cfg.max_motor_temperature:
         j = int(np.argmax(temperature[:12]))
         return f"{go1.JOINT_NAMES[j]} motor at {temperature[j]:.0f} C past {cfg.max_motor_temperature:.0f}"
+    if motor_mode is not None and np.any(motor_mode[:12] == OVERHEAT_MODE):
+        j = int(np.argmax(motor_mode[:12] == OVERHEAT_MODE))
+        return f"{go1.JOINT_NAMES[j]} motor in overheat mode (0x{OVERHEAT_MODE:02X})"
     if soc is not None and 0.0 < soc < cfg.min_battery_soc:
         return f"battery at {soc:.0f} % below {cfg.min_battery_soc:.0f}"
     if tilt(quaternion) > cfg.max_tilt:

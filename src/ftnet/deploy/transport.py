@@ -26,6 +26,15 @@ from ftnet.deploy.codec import (KD_MAX, KP_MAX, LOW_STATE_SIZE, NUM_MOTORS, TAU_
 LOOPBACK_ONLY_ENV = "FTNET_LOOPBACK_ONLY"
 
 
+def free_udp_port() -> int:
+    """A UDP port of 127.0.0.1 that is free now (the simulated robot's and the rehearsals' ports)."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
 def check_address(host: str) -> str:
     """``host`` as an IPv4 address string; under FTNET_LOOPBACK_ONLY only 127.0.0.1 passes (ValueError)."""
     try:

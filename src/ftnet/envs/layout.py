@@ -1,13 +1,22 @@
 """Where each quantity sits in the observations (the layout of :mod:`ftnet.envs.observations`), and o_t from its
 physical parts: the one definition of o_t, shared by the env, sim-to-sim and a deployment, read by the faults
-(encoder faults corrupt o_t's joint entries) and the mirror augmentation. Needs torch and the configs only.
+(encoder faults corrupt o_t's joint entries) and the mirror augmentation. :func:`compose_policy_obs` takes torch
+tensors or numpy arrays alike (a deployment on the robot's computer has numpy alone); the noise needs torch.
 """
 
 from __future__ import annotations
 
-import torch
+from typing import TYPE_CHECKING
 
-from ftnet.config import ObservationsCfg
+import numpy as np
+
+try:
+    import torch
+except ImportError:  # the robot's runtime: numpy alone (docs/deploy.md)
+    torch = None
+
+if TYPE_CHECKING:
+    from ftnet.config import ObservationsCfg
 
 POLICY_DIM = 49
 CRITIC_DIM = POLICY_DIM + 3 + 4 + 1
@@ -40,19 +49,18 @@ def compose_policy_obs(
     """o_t (B, 49) from its physical parts (base frame; absolute joint positions), scaled, before noise: the one
     definition of o_t, used by the env and by the sim-to-sim runner. ``command_scale`` is
     (lin_vel_scale, lin_vel_scale, ang_vel_scale), passed in (as ``default_dof_pos``) so that no constant is
-    copied to the device on every step."""
-    return torch.cat(
-        [
-            base_ang_vel * cfg.ang_vel_scale,
-            projected_gravity,
-            commands * command_scale,
-            (dof_pos - default_dof_pos) * cfg.dof_pos_scale,
-            dof_vel * cfg.dof_vel_scale,
-            last_actions,
-            foot_contact.float(),
-        ],
-        dim=-1,
-    )
+    copied to the device on every step. numpy arrays (float32) give the same numbers as torch's CPU tensors."""
+    numpy = isinstance(base_ang_vel, np.ndarray)
+    parts = [
+        base_ang_vel * cfg.ang_vel_scale,
+        projected_gravity,
+        commands * command_scale,
+        (dof_pos - default_dof_pos) * cfg.dof_pos_scale,
+        dof_vel * cfg.dof_vel_scale,
+        last_actions,
+        foot_contact.astype(np.float32) if numpy else foot_contact.float(),
+    ]
+    return np.concatenate(parts, axis=-1) if numpy else torch.cat(parts, dim=-1)
 
 
 def noise_scale_vector(cfg: ObservationsCfg, device: torch.device) -> torch.Tensor:

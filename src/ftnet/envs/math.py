@@ -1,22 +1,36 @@
-"""Batched quaternion helpers (MuJoCo convention: q = (w, x, y, z), body-to-world)."""
+"""Batched quaternion helpers (MuJoCo convention: q = (w, x, y, z), body-to-world). The rotations take torch
+tensors or numpy arrays alike (a deployment without torch computes o_t's projected gravity with the same
+arithmetic); the rest need torch."""
 
 from __future__ import annotations
 
-import torch
+import numpy as np
+
+try:
+    import torch
+except ImportError:  # the robot's runtime: numpy alone (docs/deploy.md)
+    torch = None
+
+
+def _cross(a, b):
+    """a x b along the last axis, for torch tensors or numpy arrays."""
+    if isinstance(a, np.ndarray):
+        return np.cross(a, b)
+    return torch.cross(a, b, dim=-1)
 
 
 def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
     """Rotate vectors v (B, 3) from the body frame to the world frame by unit quaternions q (B, 4)."""
     w, u = q[:, :1], q[:, 1:]
-    t = 2.0 * torch.cross(u, v, dim=-1)
-    return v + w * t + torch.cross(u, t, dim=-1)
+    t = 2.0 * _cross(u, v)
+    return v + w * t + _cross(u, t)
 
 
 def quat_rotate_inverse(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
     """Rotate world-frame vectors v (B, 3) into the body frame of q (B, 4)."""
     w, u = q[:, :1], -q[:, 1:]
-    t = 2.0 * torch.cross(u, v, dim=-1)
-    return v + w * t + torch.cross(u, t, dim=-1)
+    t = 2.0 * _cross(u, v)
+    return v + w * t + _cross(u, t)
 
 
 def yaw_quat(yaw: torch.Tensor) -> torch.Tensor:

@@ -80,6 +80,7 @@ class Sim2Sim:
         oc = self.obs_cfg
         self.command_scale = torch.tensor([oc.lin_vel_scale, oc.lin_vel_scale, oc.ang_vel_scale])
         self._gravity = torch.tensor([[0.0, 0.0, -1.0]])
+        self._gravity_np = self._gravity.numpy()
 
     def ground(self, xy) -> float:
         """The terrain's height under ``xy`` (m)."""
@@ -106,7 +107,8 @@ class Sim2Sim:
         d = self.data
         q = torch.as_tensor(d.qpos, dtype=torch.float32)
         qd = torch.as_tensor(d.qvel, dtype=torch.float32)
-        g = quat_rotate_inverse(q[None, 3:7], self._gravity)[0]
+        # projected gravity in numpy float32: the arithmetic of a deployment (ftnet.deploy.runtime), bit for bit
+        g = torch.from_numpy(quat_rotate_inverse(q[None, 3:7].numpy(), self._gravity_np))[0]
         contact = torch.as_tensor(d.sensordata[self._foot_adr] > self.obs_cfg.contact_threshold)
         o = compose_policy_obs(self.obs_cfg, qd[3:6], g, cmd, q[7:19], qd[6:18], last_action, contact,
                                self.default, self.command_scale)
