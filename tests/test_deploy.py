@@ -28,7 +28,7 @@ from ftnet.deploy.codec import (KD_MAX, KP_MAX, TAU_MAX, BadPacket, LowCmd, LowS
 from ftnet.deploy.estimate import feet_in_body, trunk_height  # noqa: E402
 from ftnet.deploy.runtime import Controller, DeployCfg, PolicyBundle, run_lockstep, run_realtime, summary  # noqa: E402
 from ftnet.deploy.safety import SafetyCfg, check_state, clamp_targets  # noqa: E402
-from ftnet.deploy.sim_robot import SimRobot, SimRobotServer  # noqa: E402
+from ftnet.deploy.sim_robot import SimRobot, SimRobotServer, collector_off  # noqa: E402
 from ftnet.deploy.transport import UdpLink, check_address, free_udp_port  # noqa: E402
 from ftnet import go1  # noqa: E402
 from ftnet.envs.faults import FaultSpec, parse_faults  # noqa: E402
@@ -755,20 +755,22 @@ def test_the_onboard_runtime_walks_the_simulated_robot_through_a_failure(bundle,
                              "--fault", "FR_calf=0.0@3", "--cmd", "0.35,0,0", "--max_s", "13", "--log", str(out),
                              "--no_plot"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             stdin=subprocess.DEVNULL)
+
     def press_the_chord() -> None:
         robot.press(Remote(frozenset({"R1", "R2", "A"})))
         time.sleep(0.3)
         robot.press(Remote())
 
     try:
-        t0 = time.monotonic()
-        while not any("client" in e for e in server.events) and time.monotonic() - t0 < 60.0:
-            time.sleep(0.05)  # the first command: the runtime is up and sending (zero torque)
-        time.sleep(2.0)  # the fresh robot, motors off, has folded down and lies still, as an operator would wait
-        press_the_chord()  # stand up (2 s)
-        time.sleep(3.0)
-        press_the_chord()  # the policy
-        stdout, stderr = proc.communicate(timeout=90)
+        with collector_off():  # this process hosts the robot's physics: no collector pause under it
+            t0 = time.monotonic()
+            while not any("client" in e for e in server.events) and time.monotonic() - t0 < 60.0:
+                time.sleep(0.05)  # the first command: the runtime is up and sending (zero torque)
+            time.sleep(2.0)  # the fresh robot, motors off, has folded down and lies still, as an operator would wait
+            press_the_chord()  # stand up (2 s)
+            time.sleep(3.0)
+            press_the_chord()  # the policy
+            stdout, stderr = proc.communicate(timeout=90)
     finally:
         proc.kill()
         server.stop()

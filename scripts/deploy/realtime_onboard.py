@@ -29,7 +29,7 @@ sys.path[:0] = [str(ROOT / "src"), str(ROOT)]
 from ftnet import cli  # noqa: E402
 from ftnet.deploy.codec import Remote  # noqa: E402
 from ftnet.deploy.runtime import START_CHORD  # noqa: E402
-from ftnet.deploy.sim_robot import SimRobot, SimRobotServer  # noqa: E402
+from ftnet.deploy.sim_robot import SimRobot, SimRobotServer, collector_off  # noqa: E402
 from ftnet.deploy.transport import free_udp_port  # noqa: E402
 
 
@@ -72,8 +72,9 @@ def one_run(args) -> dict:
         proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                 stdin=subprocess.DEVNULL)
         try:
-            operate(robot, server)
-            stdout, stderr = proc.communicate(timeout=args.seconds + 120.0)
+            with collector_off():  # the robot's physics runs in this process
+                operate(robot, server)
+                stdout, stderr = proc.communicate(timeout=args.seconds + 120.0)
         finally:
             proc.kill()
             server.stop()

@@ -28,6 +28,8 @@ encoder (what the robot reports).
 from __future__ import annotations
 
 import argparse
+import contextlib
+import gc
 import math
 import socket
 import threading
@@ -284,6 +286,23 @@ class SimRobotServer:
         self.sock.close()
 
 
+@contextlib.contextmanager
+def collector_off():
+    """Python's garbage collector frozen and off while a real-time simulated robot runs in this process, as the
+    runtime's is during a run: a full collection of a large heap (a test process's, after hundreds of tests) stops
+    every thread, the physics' too, and the robot's answers then lag its commands."""
+    was_on = gc.isenabled()
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+        if was_on:
+            gc.enable()
+
+
 def main(argv: list[str] | None = None) -> None:
     from ftnet import cli
 
@@ -327,8 +346,9 @@ def main(argv: list[str] | None = None) -> None:
           f"{', '.join(args.fault) or 'none'}", flush=True)
     try:
         end = None if args.seconds is None else time.monotonic() + args.seconds
-        while end is None or time.monotonic() < end:
-            time.sleep(0.1)
+        with collector_off():
+            while end is None or time.monotonic() < end:
+                time.sleep(0.1)
     except KeyboardInterrupt:
         pass
     finally:
