@@ -26,9 +26,10 @@ from ftnet.deploy.codec import (KD_MAX, KP_MAX, TAU_MAX, BadPacket, LowCmd, LowS
                                 crc32_core, decode_low_cmd, decode_low_state, decode_remote, encode_low_cmd,
                                 encode_low_state, encode_remote)
 from ftnet.deploy.estimate import feet_in_body, trunk_height  # noqa: E402
-from ftnet.deploy.runtime import Controller, DeployCfg, PolicyBundle, run_lockstep, run_realtime, summary  # noqa: E402
+from ftnet.deploy.runtime import (Controller, DeployCfg, PolicyBundle, collector_off, run_lockstep,  # noqa: E402
+                                  run_realtime, summary)
 from ftnet.deploy.safety import SafetyCfg, check_state, clamp_targets  # noqa: E402
-from ftnet.deploy.sim_robot import SimRobot, SimRobotServer, collector_off  # noqa: E402
+from ftnet.deploy.sim_robot import SimRobot, SimRobotServer  # noqa: E402
 from ftnet.deploy.transport import UdpLink, check_address, free_udp_port  # noqa: E402
 from ftnet import go1  # noqa: E402
 from ftnet.envs.faults import FaultSpec, parse_faults  # noqa: E402
@@ -742,6 +743,9 @@ def test_the_onboard_runtime_walks_the_simulated_robot_through_a_failure(bundle,
     and the ONNX models, drives the simulated robot (real time, 127.0.0.1) as an operator would: the remote's start
     chord stands it up, the chord again starts the policy at 0.35 m/s, the FR calf is cut 3 s in (alpha 0, commanded),
     and it walks on until --max_s, then stands and damps: exit 0, "walked", no fall, no safety event."""
+    from conftest import load_script
+
+    operator = load_script("deploy/realtime_onboard")
     py = onboard_python()
     probe = subprocess.run([py, "-c", "import sys, importlib.util as u; print(sys.version_info[:2] == (3, 8), "
                             "u.find_spec('torch') is None, u.find_spec('onnxruntime') is not None)"],
@@ -756,20 +760,9 @@ def test_the_onboard_runtime_walks_the_simulated_robot_through_a_failure(bundle,
                              "--no_plot"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             stdin=subprocess.DEVNULL)
 
-    def press_the_chord() -> None:
-        robot.press(Remote(frozenset({"R1", "R2", "A"})))
-        time.sleep(0.3)
-        robot.press(Remote())
-
     try:
         with collector_off():  # this process hosts the robot's physics: no collector pause under it
-            t0 = time.monotonic()
-            while not any("client" in e for e in server.events) and time.monotonic() - t0 < 60.0:
-                time.sleep(0.05)  # the first command: the runtime is up and sending (zero torque)
-            time.sleep(2.0)  # the fresh robot, motors off, has folded down and lies still, as an operator would wait
-            press_the_chord()  # stand up (2 s)
-            time.sleep(3.0)
-            press_the_chord()  # the policy
+            operator.operate(robot, server)  # the chord 2 s after the first command (stand up), again 3 s later
             stdout, stderr = proc.communicate(timeout=90)
     finally:
         proc.kill()

@@ -28,8 +28,8 @@ sys.path[:0] = [str(ROOT / "src"), str(ROOT)]
 
 from ftnet import cli  # noqa: E402
 from ftnet.deploy.codec import Remote  # noqa: E402
-from ftnet.deploy.runtime import START_CHORD  # noqa: E402
-from ftnet.deploy.sim_robot import SimRobot, SimRobotServer, collector_off  # noqa: E402
+from ftnet.deploy.runtime import START_CHORD, collector_off  # noqa: E402
+from ftnet.deploy.sim_robot import SimRobot, SimRobotServer  # noqa: E402
 from ftnet.deploy.transport import free_udp_port  # noqa: E402
 
 

@@ -31,6 +31,7 @@ rsl-rl) and imports on Python 3.8: it runs on the robot's own computer (docs/dep
 from __future__ import annotations
 
 import collections
+import contextlib
 import gc
 import json
 import math
@@ -641,6 +642,24 @@ def _lock_memory() -> str:
         return f"not granted ({e})"
 
 
+@contextlib.contextmanager
+def collector_off():
+    """Python's garbage collector frozen and off while a real-time loop runs in this process (the runtime's threads;
+    the simulated robot's physics, wherever it runs on the wall clock): a full collection of a large heap stops every
+    thread (a test process's took 0.6 s). What exists on entry is never scanned again; reference counting still
+    frees what the loops drop."""
+    was_on = gc.isenabled()
+    gc.collect()
+    gc.freeze()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
+        if was_on:
+            gc.enable()
+
+
 _END = object()
 """The log writer's last item."""
 
@@ -699,10 +718,8 @@ def run_realtime(ctrl: Controller, link, max_s: float | None, keyboard=None, no_
     threads_before = torch.get_num_threads() if torch is not None else None
     if torch is not None:
         torch.set_num_threads(1)  # a many-threaded op can take 50 ms under load; one thread, 0.1 ms
-    gc_was_on = gc.isenabled()
-    gc.collect()
-    gc.freeze()  # what exists now is never scanned again
-    gc.disable()  # no collector pause mid-run (reference counting still frees what the loops drop)
+    quiet = contextlib.ExitStack()
+    quiet.enter_context(collector_off())  # no collector pause mid-run
     ctrl.runtime = {"python": platform.python_version(), "backend": ctrl.bundle.backend,
                     "torch_threads": 1 if torch is not None else None,
                     "gc": "frozen and off during the run", "watchdog_limits_s": limits}
@@ -797,9 +814,7 @@ def run_realtime(ctrl: Controller, link, max_s: float | None, keyboard=None, no_
             writer.join(timeout=5.0)
         if torch is not None:
             torch.set_num_threads(threads_before)
-        gc.unfreeze()
-        if gc_was_on:
-            gc.enable()
+        quiet.close()
 
 
 def summary(ctrl: Controller, fell_cfg: tuple[float, float, float] = (0.18, 0.6, 3.0)) -> dict:

@@ -28,8 +28,6 @@ encoder (what the robot reports).
 from __future__ import annotations
 
 import argparse
-import contextlib
-import gc
 import math
 import socket
 import threading
@@ -42,7 +40,7 @@ import torch
 from ftnet.config import FaultCfg, TerrainCfg
 from ftnet.deploy.codec import (BadPacket, LowCmd, LowState, MODE_SERVO, Remote, decode_low_cmd, encode_low_state,
                                 encode_remote, LOW_CMD_SIZE)
-from ftnet.deploy.runtime import FOOT_RAW_PER_NEWTON
+from ftnet.deploy.runtime import FOOT_RAW_PER_NEWTON, collector_off
 from ftnet import go1
 from ftnet.envs.faults import FAULT_SYNTAX, FaultSpec, FaultState, MjJointLimits, parse_faults
 from ftnet.envs.scene import MODEL_VARIANTS, build_scene
@@ -284,23 +282,6 @@ class SimRobotServer:
         for t in self._threads:
             t.join(timeout=1.0)
         self.sock.close()
-
-
-@contextlib.contextmanager
-def collector_off():
-    """Python's garbage collector frozen and off while a real-time simulated robot runs in this process, as the
-    runtime's is during a run: a full collection of a large heap (a test process's, after hundreds of tests) stops
-    every thread, the physics' too, and the robot's answers then lag its commands."""
-    was_on = gc.isenabled()
-    gc.collect()
-    gc.freeze()
-    gc.disable()
-    try:
-        yield
-    finally:
-        gc.unfreeze()
-        if was_on:
-            gc.enable()
 
 
 def main(argv: list[str] | None = None) -> None:
