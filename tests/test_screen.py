@@ -55,6 +55,43 @@ def test_chunks_resume_towards_the_iteration_budget(screen, tmp_path):
     assert screen.train_command("go1_ft_paper", {}, "paper", 1, args, dirs) is None
 
 
+def test_a_run_stopped_in_its_adaptor_phase_resumes_the_rest_of_it(screen, tmp_path):
+    """PPO iterations 0-999, then 150 of the adaptor phase numbered 1000-1149: saved at 600 it resumes PPO for
+    1000 - 600 - 1 = 399 (the phase follows in that process); at 999, the phase alone, all 150; at 1022 (23 of the
+    phase done, as pretrained/go1_ft_acdr was cut), 1000 + 150 - 1022 - 1 = 127; at 1149 it is done. The phase's
+    length is --adaptor_iterations in --train_args where given (0: done at 999), else the task's."""
+    args = SimpleNamespace(num_envs=64, logdir=tmp_path, save_interval=50, train_args="--device cpu", iterations=1000)
+    run = tmp_path / "go1_ft_acdr" / "2026-12-25_00-00-00_acdr_s1"
+    run.mkdir(parents=True)
+    exp = SimpleNamespace(train=SimpleNamespace(experiment_name="go1_ft_acdr"))
+    expected = {600: ["--max_iterations", "399"], 999: ["--adaptor_only", "150"], 1022: ["--adaptor_only", "127"]}
+    for it, tail in expected.items():
+        (run / f"model_{it}.pt").write_bytes(b"")
+        cmd = screen.train_command("go1_ft_acdr", {}, "acdr", 1, args, screen.run_dirs(tmp_path, exp, "acdr", 1), 150)
+        assert cmd[-6:] == ["--load_run", str(run), "--checkpoint", str(it), *tail]
+    (run / "model_1149.pt").write_bytes(b"")
+    assert screen.train_command("go1_ft_acdr", {}, "acdr", 1, args, [run], 150) is None
+    from ftnet.registry import load_task
+
+    acdr = load_task("go1_ft_acdr")
+    assert screen.adaptor_phase(acdr, "--device cpu") == acdr.train.adaptor.after_iterations == 150
+    assert screen.adaptor_phase(acdr, "--device cpu --adaptor_iterations 0") == 0
+    assert screen.adaptor_phase(acdr, "--adaptor_iterations=40") == 40
+
+
+def test_chunk_summaries_are_read_from_the_runs_log(screen, tmp_path):
+    """Two chunks appended to one log: both closing summaries, in order, and nothing from the other lines."""
+    log = tmp_path / "acdr_s1.log"
+    log.write_text("it 1/2  1000 steps/s\n"
+                   '[ftnet] done: {"last_iteration": 599, "wall_time_s": 700.5, "interrupted": true}\n'
+                   "[ftnet] resumed from x at iteration 600\n"
+                   '[ftnet] done: {"last_iteration": 1149, "wall_time_s": 650.0, "interrupted": false}\n')
+    chunks = screen.chunk_summaries(log)
+    assert [c["last_iteration"] for c in chunks] == [599, 1149]
+    assert [c["wall_time_s"] for c in chunks] == [700.5, 650.0] and chunks[0]["interrupted"] is True
+    assert screen.chunk_summaries(tmp_path / "none.log") == []
+
+
 def test_table_joins_training_and_evaluation():
     """Two seeds of one row: the row's means are the seeds' means (SsR 100 and 90 -> 95), the weakest leg's FTL is
     listed per seed, and a run without an evaluation is left out."""
@@ -138,6 +175,8 @@ def test_pack_only_brings_back_whole_checkpoints_to_resume_elsewhere(screen, tmp
                           str(tmp_path / "first"), "--train_args", "--device cpu --adaptor_iterations 0"])
     out = screen.main(common + ["--out", str(tmp_path / "pack"), "--pack_only", "--full_checkpoints"])
     assert [r["checkpoint"] for r in out["runs"]] == ["shortfall_s1/model_0.pt"]
+    chunk, = out["runs"][0]["chunks"]  # the one chunk's summary, from its train.py output
+    assert chunk["last_iteration"] == 0 and chunk["env_steps"] == 2 * 24 and chunk["num_envs"] == 2
     whole = tmp_path / "pack.shortfall_s1.model_0.pt"
     original = next(logdir.glob("go1_ft_paper/*_shortfall_s1/model_0.pt"))
     assert whole.read_bytes() == original.read_bytes()

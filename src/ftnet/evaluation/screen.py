@@ -7,12 +7,14 @@ trained for the same budget and resumable in chunks.
 
 Every (row, seed) trains in its own ``train.py`` process, all at once (each process is bound by its host thread
 launching kernels, so several share a card). A run is the run directories ``<logdir>/<experiment>/*_<row>_s<seed>``;
-called again, each resumes its latest checkpoint towards ``--iterations``. At ``--time_limit`` seconds every
-process still running gets SIGTERM, and ``train.py`` saves a checkpoint of its last finished iteration.
+called again, each resumes its latest checkpoint towards ``--iterations`` PPO iterations and then the adaptor
+phase's (the task's ``AdaptorCfg.after_iterations``, or ``--adaptor_iterations`` in ``--train_args``). At
+``--time_limit`` seconds every process still running gets SIGTERM, and ``train.py`` saves a checkpoint of its last
+finished iteration.
 
 Then ``OUT.json`` holds one record per run (row, seed, task, the reward weights the row sets, iterations done, the
 means over its last 20 iterations of ``Gait/*``, ``Episode_Monitor/*``, the tracking reward and the mean
-reward) and ``OUT.tar.gz`` each run's actor-only last checkpoint, ``config.json`` and learning curve
+reward, each chunk's wall time, steps per second and card) and ``OUT.tar.gz`` each run's actor-only last checkpoint, ``config.json`` and learning curve
 (``<row>_s<seed>/``); ``--full_checkpoints`` copies each run's whole last checkpoint to ``OUT.<row>_s<seed>.model_<it>.pt``
 (about 7 MB), to resume on another machine from ``<logdir>/<experiment>/<any>_<row>_s<seed>/model_<it>.pt``. ``--pack_only`` writes both from the logdir without training, e.g. from a
 second shell while a screen runs. The study itself (why these rows,
@@ -82,7 +84,7 @@ ROWS: dict[str, tuple[str, dict[str, float]]] = {
     "margin": ("go1_ft_paper", {**OFF, **_share(0.05, ("vhip_angle_deadzone",)), "support_polygon_margin": MARGIN_WEIGHT}),
     # the second screen (issue 54): the margin's fix, a penalty no gait games (flight and one-foot steps pay the
     # tolerance, a trot within it pays nothing), at 5 % of tracking; ACDR's terms at the screen's budget, the
-    # reference; and ACDR trained with legged_gym's heading command, the one change against the final deviation
+    # reference; and ACDR trained with legged_gym's heading command, the one change tested against the final deviation
     "shortfall": ("go1_ft_paper", {**OFF, **_share(0.05, ("vhip_angle_deadzone", "support_polygon_shortfall"))}),
     "acdr": ("go1_ft_acdr", {}),
     "acdr_heading": ("go1_ft_acdr_heading", {}),
@@ -112,8 +114,25 @@ def last_checkpoint(dirs: list[Path]) -> tuple[Path, int] | None:
     return path, it
 
 
-def train_command(task_name: str, weights: dict[str, float], row: str, seed: int, args, dirs: list[Path]) -> list[str] | None:
-    """The train.py command line of one chunk, or None when the run has its iterations."""
+def adaptor_phase(task, train_args: str) -> int:
+    """The adaptor phase's iterations after PPO: ``--adaptor_iterations N`` in ``train_args``, else the task's
+    (``AdaptorCfg.after_iterations``; 0 for a task without an adaptor)."""
+    words = shlex.split(train_args)
+    for i, w in enumerate(words):
+        if w == "--adaptor_iterations" and i + 1 < len(words):
+            return int(words[i + 1])
+        if w.startswith("--adaptor_iterations="):
+            return int(w.split("=", 1)[1])
+    adaptor = task.train.adaptor
+    return adaptor.after_iterations if adaptor is not None else 0
+
+
+def train_command(task_name: str, weights: dict[str, float], row: str, seed: int, args, dirs: list[Path],
+                  adaptor: int = 0) -> list[str] | None:
+    """The train.py command line of one chunk, or None when the run has its iterations: ``args.iterations`` of
+    PPO, numbered 0 .. iterations - 1, then ``adaptor`` iterations of the adaptor phase, numbered on from there. A
+    run stopped inside the PPO iterations resumes them (the phase follows in the same process); one stopped after
+    them resumes the rest of the phase alone (``train.py --adaptor_only``)."""
     cmd = [sys.executable, str(REPO_ROOT / "train.py"), "--task", task_name, "--num_envs", str(args.num_envs),
            "--seed", str(seed), "--logdir", str(args.logdir), "--run_name", f"{row}_s{seed}",
            "--save_interval", str(args.save_interval), *shlex.split(args.train_args)]
@@ -121,12 +140,28 @@ def train_command(task_name: str, weights: dict[str, float], row: str, seed: int
     last = last_checkpoint(dirs)
     if last is None:
         return cmd + ["--max_iterations", str(args.iterations)]
+    resume = ["--resume", "--load_run", str(last[0].parent), "--checkpoint", str(last[1])]
     remaining = args.iterations - last[1] - 1
-    if remaining <= 0:
+    if remaining > 0:
+        return cmd + resume + ["--max_iterations", str(remaining)]
+    phase_left = args.iterations + adaptor - last[1] - 1
+    if phase_left <= 0:
         return None
-    return cmd + ["--resume", "--load_run", str(last[0].parent), "--checkpoint", str(last[1]),
-                  "--max_iterations", str(remaining)]
+    return cmd + resume + ["--adaptor_only", str(phase_left)]
 
+
+def chunk_summaries(log: Path) -> list[dict]:
+    """Each chunk's closing summary from a run's train.py output (its ``[ftnet] done: {...}`` lines, in order):
+    iterations, env steps, wall time, steps per second, card."""
+    if not log.exists():
+        return []
+    prefix = "[ftnet] done: "
+    return [json.loads(line[len(prefix):]) for line in log.read_text().splitlines() if line.startswith(prefix)]
+
+
+CHUNK_KEYS = ("card", "date", "num_envs", "last_iteration", "adaptor_only_iterations", "interrupted", "env_steps",
+              "wall_time_s", "steps_per_s", "path")
+"""What OUT.json keeps of each chunk's summary."""
 
 CURVE_TAGS = ("Gait/", "Episode_Monitor/", "Episode_Reward/tracking", "Train/mean_reward", "Train/mean_episode_length",
               "Episode_Termination/tilt", "Loss/adaptor", "Loss/latent_gap")
@@ -177,9 +212,11 @@ def main(argv: list[str] | None = None) -> dict:
     procs = []
     args.out.parent.mkdir(parents=True, exist_ok=True)
     for row, seed, task, weights in ([] if args.pack_only else runs):
-        cmd = train_command(task.name, weights, row, seed, args, run_dirs(args.logdir, task, row, seed))
+        phase = adaptor_phase(task, args.train_args)
+        cmd = train_command(task.name, weights, row, seed, args, run_dirs(args.logdir, task, row, seed), phase)
         if cmd is None:
-            print(f"[screen] {row}_s{seed}: {args.iterations} iterations done")
+            extra = f" + {phase} of the adaptor phase" if phase else ""
+            print(f"[screen] {row}_s{seed}: {args.iterations} iterations{extra} done")
             continue
         print(f"[screen] {row}_s{seed}: {shlex.join(cmd)}", flush=True)
         if not args.dry_run:
@@ -212,6 +249,7 @@ def main(argv: list[str] | None = None) -> dict:
                 continue
             last = last_checkpoint(dirs)
             rec, curve = run_record(row, seed, task, weights, dirs, last)
+            rec["chunks"] = [{k: c.get(k) for k in CHUNK_KEYS} for c in chunk_summaries(log_path(args.logdir, row, seed))]
             records.append(rec)
             name = f"{row}_s{seed}"
             if last is not None:
