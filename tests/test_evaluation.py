@@ -154,6 +154,46 @@ def test_rates_carry_their_interval_into_the_table():
     assert "| ftnet | 0.050 | 0.140 | 100.0 [94.3, 100.0] | 50.0 [38.1, 61.9] | 50.0 |" in md
 
 
+def _walk_on(recovered: list[bool], duty: list[list[float]], load: bool = True) -> dict:
+    """A recovery result with these duty factors after the window; ``load``: each foot's mean force 100 N x its duty."""
+    out = {"recovered": torch.tensor(recovered), "duty_after": torch.tensor(duty)}
+    return {**out, "load_after": 100.0 * out["duty_after"]} if load else out
+
+
+def test_gait_after_a_complete_failure_by_hand():
+    """Eight trials, world k breaking leg k % 4 (FR, FL, RR, RL, FR, FL, RR, RL); 0, 1, 3, 4, 7 recovered. On three
+    feet: 0 (FR up), 3 (RL at 0.1), 4 (FR at 0.2); not 1 (FL still in use at 0.3) nor 7 (FL held up beside RL):
+    3 of 5 = 60 %, the failed feet's duty (0 + 0.3 + 0.1 + 0.2 + 0) / 5 = 0.12 and, with each foot's force
+    proportional to its duty, their load share (0 / 1.7 + 0.3 / 2.1 + 0.1 / 1.6 + 0.2 / 2.3 + 0 / 1.0) / 5 = 0.05846.
+    By leg: FR 2 of 2, FL 0 of 1, RR none recovered, RL 1 of 2. Pooled with a second seed (no forces recorded)
+    whose one recovered FR trial walks on three feet (FR 0.0): 4 of 6 = 66.7 %, duty (0.12 x 5 + 0) / 6 = 0.1, no
+    load share; FR 3 of 3 with FR's own duty (0 + 0.2 + 0) / 3."""
+    from ftnet.evaluation.protocols import _after_failure_over_seeds, gait_after_failure
+    from ftnet.evaluation.table2 import _three_feet
+
+    a = gait_after_failure(_walk_on([True, True, False, True, True, False, False, True],
+                                    [[0.0, 0.6, 0.5, 0.6], [0.6, 0.3, 0.6, 0.6], [0.0] * 4, [0.5, 0.5, 0.5, 0.1],
+                                     [0.2, 0.7, 0.7, 0.7], [0.0] * 4, [0.0] * 4, [0.5, 0.0, 0.5, 0.0]]))
+    assert (a["recovered_trials"], a["three_feet_trials"]) == (5, 3)
+    assert a["three_feet"] == pytest.approx(60.0) and a["failed_foot_duty"] == pytest.approx(0.12)
+    legs = a["per_leg"]
+    assert [legs[leg]["three_feet"] for leg in ("FR", "FL", "RL")] == pytest.approx([100.0, 0.0, 50.0])
+    assert legs["RR"]["three_feet"] is None and legs["RR"]["duty"] is None
+    assert legs["FR"]["duty"] == pytest.approx({"FR": 0.1, "FL": 0.65, "RR": 0.6, "RL": 0.65})
+    assert legs["RL"]["failed_foot_duty"] == pytest.approx(0.05)
+    assert a["failed_foot_load"] == pytest.approx((0.3 / 2.1 + 0.1 / 1.6 + 0.2 / 2.3) / 5)
+    b = gait_after_failure(_walk_on([True, False, False, False], [[0.0, 0.5, 0.5, 0.5]] + [[0.0] * 4] * 3,
+                                    load=False))
+    both = _after_failure_over_seeds([a, b])
+    assert (both["recovered_trials"], both["three_feet_trials"]) == (6, 4)
+    assert both["three_feet"] == pytest.approx(200.0 / 3) and both["failed_foot_duty"] == pytest.approx(0.1)
+    assert both["per_leg"]["FR"]["three_feet"] == pytest.approx(100.0)
+    assert both["per_leg"]["FR"]["duty"]["FR"] == pytest.approx(0.2 / 3)
+    assert both["per_leg"]["RR"]["three_feet"] is None and "failed_foot_load" not in both
+    assert _three_feet({"after_failure": a}) == "60.0 (0.12, 0.06)" and _three_feet({}) == "-"
+    assert _three_feet({"after_failure": both}) == "66.7 (0.10)"
+
+
 def test_table_groups_split_table2_from_the_heuristic_benchmark():
     """The paper's two tables: Table II compares policy inputs under FT-Net's reward (ftnet, encnetparam, netparam,
     drparam); the heuristic benchmark compares heuristic terms with FT-Net's policy (ftnet, none, gcpo, acdr).

@@ -8,7 +8,7 @@ import math
 import pytest
 import torch
 
-from ftnet.envs.gait import LOG_KEYS, GaitCounter, feet_in_use, is_natural, pattern_flags
+from ftnet.envs.gait import LOG_KEYS, GaitCounter, feet_in_use, is_natural, on_three_feet, pattern_flags
 
 
 def trot(k: int) -> list[bool]:
@@ -117,6 +117,16 @@ def test_standing_and_short_episodes_do_not_count():
 
 def test_feet_in_use_threshold():
     assert feet_in_use(torch.tensor([[0.5, 0.5, 0.25, 0.24], [0.6, 0.6, 0.6, 0.6]])).tolist() == [3, 4]
+
+
+def test_three_feet_after_a_failure():
+    """FR failed (index 0): FR held up (0.0, and 0.24 just under the 0.25 threshold) with the others in use is three
+    feet; FR dragged along (0.3), a second foot held up (RR 0.1), or the wrong foot up (FL) is not; RL failed
+    (index 3) with RL up is."""
+    duty = torch.tensor([[0.0, 0.6, 0.5, 0.6], [0.24, 0.6, 0.6, 0.6], [0.3, 0.6, 0.6, 0.6], [0.0, 0.6, 0.1, 0.6],
+                         [0.6, 0.0, 0.6, 0.6], [0.5, 0.5, 0.5, 0.1]])
+    failed = torch.tensor([0, 0, 0, 0, 0, 3])
+    assert on_three_feet(duty, failed).tolist() == [True, True, False, False, False, True]
 
 
 def test_env_logs_gait(env):

@@ -25,6 +25,9 @@ gait *pattern*, per step over the same steps (:func:`pattern_flags`):
   few %, from the moments around a footfall);
 * ``diagonal_share``: exactly one diagonal pair down, FR + RL or FL + RR (a trot: most steps; a walk or a pronk: 0).
 
+After a complete failure a robot walks *on three feet* (:func:`on_three_feet`) when, over the walk after it has
+recovered, the failed leg's foot is not in use and the other three are (the evaluation's ``after_failure``).
+
 A gait is *natural* (:func:`is_natural`, issue 54's line for #32's targets at 0.35 m/s) when it is airborne on
 fewer than ``GaitCfg.max_airborne`` (5 %) of its steps and in phase on at most ``GaitCfg.max_in_phase`` (20 %):
 what a Go1 walking or trotting at 0.35 m/s does, and what a pronk or a bound does not.
@@ -98,6 +101,15 @@ def is_natural(airborne_share, in_phase_share, cfg: GaitCfg = GaitCfg()):
 def feet_in_use(duty: torch.Tensor, min_duty: float = GaitCfg.min_duty) -> torch.Tensor:
     """Number of feet with a duty factor of at least ``min_duty``; ``duty`` (..., 4) -> (...)."""
     return (duty >= min_duty).sum(dim=-1)
+
+
+def on_three_feet(duty: torch.Tensor, failed: torch.Tensor, min_duty: float = GaitCfg.min_duty) -> torch.Tensor:
+    """Whether each robot walks on the three intact feet after a leg's failure (the paper's "walks with the
+    remaining three legs", Sec. IV-B, Fig. 7): the failed leg's foot not in use (duty factor below ``min_duty``)
+    and each of the other three in use. ``duty`` (N, 4) in :data:`ftnet.go1.LEGS` order, ``failed`` (N,) the failed
+    leg's index; -> (N,) bool. A leg dragged along on its limp calf is in use, and is not three feet."""
+    held_up = torch.nn.functional.one_hot(failed.long(), 4).bool()
+    return ((duty >= min_duty) != held_up).all(dim=-1)
 
 
 class GaitCounter:

@@ -193,6 +193,8 @@ def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, 
     fell = torch.zeros_like(got_up)
     stayed_up = torch.ones_like(got_up)
     dist = torch.zeros(n, device=env.device)
+    contact_after = torch.zeros(n, 4, device=env.device)  # steps with each foot down over the walk
+    force_after = torch.zeros_like(contact_after)  # each foot's normal force summed over the walk (N)
     obs = env.get_observations()
     cos_tilt = math.cos(cfg.max_tilt)
     with torch.inference_mode():
@@ -207,10 +209,77 @@ def recovery_trials(env, policy, cmd: tuple[float, float, float], cfg: EvalCfg, 
             got_up |= in_window & upright & ~fell
             after = (k > window_end) & (k <= walk_end)
             dist += torch.where(after, env.base_lin_vel[:, 0] * dt, 0.0)
+            contact_after += env.foot_contact.float() * after.unsqueeze(-1)
+            force_after += env.foot_force * after.unsqueeze(-1)
             stayed_up &= upright | ~after
     recovered = got_up & ~fell & stayed_up
     speed = dist / max(walk_s, dt)
-    return {"recovered": recovered, "mean_speed": speed, "fell": fell, "onset": onset, "window_end": window_end}
+    walk_steps = max(int(walk_s / dt), 1)
+    return {"recovered": recovered, "mean_speed": speed, "fell": fell, "onset": onset, "window_end": window_end,
+            "duty_after": contact_after / walk_steps, "load_after": force_after / walk_steps}
+
+
+def gait_after_failure(dyn: dict) -> dict:
+    """How the robots that recovered walk on after a complete calf failure (world k: leg k % 4,
+    :func:`_script_calf_faults`), over the ``walk_s`` after the recovery window (``dyn``: :func:`recovery_trials`'
+    result). ``three_feet`` [%]: the share of the recovered trials walking on the three intact feet
+    (:func:`ftnet.envs.gait.on_three_feet`), with its counts ``three_feet_trials`` and ``recovered_trials``;
+    ``failed_foot_duty``: the failed foot's mean duty factor over them, ``failed_foot_load``: the share of the
+    robot's weight on the ground it carries (its mean normal force over all four's, where ``dyn`` has
+    ``load_after``): a foot dragged along on a limp calf touches the ground without carrying the robot; ``per_leg``:
+    the same by failed leg, with each foot's mean duty factor (``duty``; None where no trial of that leg recovered)."""
+    from ftnet.envs.gait import on_three_feet
+
+    rec, duty = dyn["recovered"], dyn["duty_after"]
+    failed = torch.arange(rec.shape[0], device=rec.device) % 4
+    three = on_three_feet(duty, failed) & rec
+    own = duty.gather(1, failed.unsqueeze(1)).squeeze(1)
+    load = dyn.get("load_after")
+    share = (load.gather(1, failed.unsqueeze(1)).squeeze(1) / load.sum(1).clamp(min=1e-6)) if load is not None else None
+
+    def summary(mask) -> dict:
+        n = int(mask.sum())
+        out = {"recovered_trials": n, "three_feet_trials": int(three[mask].sum()),
+               "three_feet": 100.0 * int(three[mask].sum()) / n if n else None,
+               "failed_foot_duty": own[mask].mean().item() if n else None}
+        if share is not None:
+            out["failed_foot_load"] = share[mask].mean().item() if n else None
+        return out
+
+    out = summary(rec)
+    out["per_leg"] = {}
+    for k, leg in enumerate(go1.LEGS):
+        mask = rec & (failed == k)
+        out["per_leg"][leg] = {**summary(mask), "duty": dict(zip(go1.LEGS, duty[mask].mean(0).tolist()))
+                               if bool(mask.any()) else None}
+    return out
+
+
+def _after_failure_over_seeds(rows: list[dict]) -> dict:
+    """:func:`gait_after_failure` over seeds: the trials pooled (counts summed, duty factors and load shares
+    weighted by them; the load share only where every seed has it)."""
+    def pool(parts: list[dict]) -> dict:
+        n = sum(p["recovered_trials"] for p in parts)
+        k = sum(p["three_feet_trials"] for p in parts)
+
+        def weighted(key):
+            return sum(p[key] * p["recovered_trials"] for p in parts if p["recovered_trials"]) / n if n else None
+
+        out = {"recovered_trials": n, "three_feet_trials": k, "three_feet": 100.0 * k / n if n else None,
+               "failed_foot_duty": weighted("failed_foot_duty")}
+        if all("failed_foot_load" in p for p in parts):
+            out["failed_foot_load"] = weighted("failed_foot_load")
+        return out
+
+    out = pool(rows)
+    out["per_leg"] = {}
+    for leg in go1.LEGS:
+        parts = [r["per_leg"][leg] for r in rows]
+        n = sum(p["recovered_trials"] for p in parts)
+        duty = ({f: sum(p["duty"][f] * p["recovered_trials"] for p in parts if p["duty"]) / n for f in go1.LEGS}
+                if n else None)
+        out["per_leg"][leg] = {**pool(parts), "duty": duty}
+    return out
 
 
 def healthy_gait(env, policy, cfg: EvalCfg, steps: int = 500, skip: int = 100) -> dict:
@@ -272,8 +341,9 @@ def _no_tick(label: str) -> None:
 
 def recovery_rates(task, policy_factory, device: str, cfg: EvalCfg = EvalCfg(), tick=_no_tick) -> dict:
     """SsR, DynR and FTL [%] of one policy, each with its 95 % Wilson interval (``<rate>_ci95``) and ``per_leg``
-    (by the leg whose calf failed), and DynR's mean speed after the recovery window. ``tick(label)`` after each of
-    its two blocks of trials (a command's :class:`ftnet.cli.Progress`)."""
+    (by the leg whose calf failed), DynR's mean speed after the recovery window and how its recovered robots walk
+    on (``after_failure``, :func:`gait_after_failure`). ``tick(label)`` after each of its two blocks of trials (a
+    command's :class:`ftnet.cli.Progress`)."""
     out: dict = {}
     env = make_eval_env(task, cfg.ssr_trials, device, cfg)
     ssr = recovery_trials(env, policy_factory(env), (0.0, 0.0, 0.0), cfg, cfg.hold_s)
@@ -287,6 +357,7 @@ def recovery_rates(task, policy_factory, device: str, cfg: EvalCfg = EvalCfg(), 
     out["FTL"], out["FTL_ci95"] = rate_with_interval(ftl)
     out["DynR_mean_speed_after"] = dyn["mean_speed"].mean().item()
     out["per_leg"] = {"SsR": per_leg(ssr["recovered"]), "DynR": per_leg(dyn["recovered"]), "FTL": per_leg(ftl)}
+    out["after_failure"] = gait_after_failure(dyn)
     return out
 
 
@@ -397,6 +468,8 @@ def _rates_over_seeds(rows: list[dict], cfg: EvalCfg) -> dict:
         out[key], out[f"{key}_ci95"] = pooled_rate([r[key] for r in rows], getattr(cfg, field))
     out["per_leg"] = {proto: {leg: sum(r["per_leg"][proto][leg] for r in rows) / len(rows) for leg in go1.LEGS}
                       for proto in rows[0]["per_leg"]}
+    if all("after_failure" in r for r in rows):
+        out["after_failure"] = _after_failure_over_seeds([r["after_failure"] for r in rows])
     return out
 
 

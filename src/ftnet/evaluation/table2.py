@@ -133,6 +133,8 @@ def terrain_table(results: dict[str, dict]) -> str:
 def markdown_table(results: dict[str, dict], title: str, note: bool = True) -> str:
     head = ["variant", "FD alpha=0.3 [m]", "FD alpha=0.1 [m]", "SsR [%]", "DynR [%]", "FTL [%]",
             "healthy: feet in use, duty FR / FL / RR / RL", "healthy: airborne / in phase / diagonal, natural"]
+    after = any("after_failure" in r for r in results.values())
+    head += ["after a complete failure: on three feet [%] (failed foot's duty, load share)"] if after else []
     encoder = any("encoder" in r for r in results.values())
     head += ["E_theta(mu): SsR / DynR / FTL [%]"] if encoder else []
     rows = [f"| {' | '.join(head)} |", f"|{'---|' * len(head)}"]
@@ -141,6 +143,8 @@ def markdown_table(results: dict[str, dict], title: str, note: bool = True) -> s
         label = f"{name} ({n} seeds)" if n > 1 else name
         cells = [label, _fd(r, "FD_0.3"), _fd(r, "FD_0.1"), *(_rate(r, k) for k in ("SsR", "DynR", "FTL")), _gait(r),
                  _pattern(r)]
+        if after:
+            cells.append(_three_feet(r))
         if encoder:
             e = r.get("encoder")
             cells.append(" / ".join(f"{e[k]:.1f}" for k in ("SsR", "DynR", "FTL")) if e else "-")
@@ -181,6 +185,17 @@ def _pattern(r: dict) -> str:
         return "-"
     shares = " / ".join(f"{g[f'{k}_share']:.2f}" for k in ("airborne", "in_phase", "diagonal"))
     return f"{shares}, {'yes' if g['natural'] else 'no'}"
+
+
+def _three_feet(r: dict) -> str:
+    """``93.8 (0.03, 0.01)``: the share of the recovered walking trials on three feet after the failure, the failed
+    foot's mean duty factor and its share of the load (:func:`ftnet.evaluation.protocols.gait_after_failure`;
+    over seeds, pooled)."""
+    a = r.get("after_failure")
+    if not a or a["three_feet"] is None:
+        return "-"
+    load = f", {a['failed_foot_load']:.2f}" if a.get("failed_foot_load") is not None else ""
+    return f"{a['three_feet']:.1f} ({a['failed_foot_duty']:.2f}{load})"
 
 
 def _rate(r: dict, key: str) -> str:
