@@ -222,3 +222,22 @@ def test_paper_noclip_keeps_a_negative_total():
         m = rewards.RewardManager(dataclasses.replace(cfg, weights=weights, heuristics="none", monitor=()), 0.02, 1,
                                   torch.device("cpu"))
         assert m.compute(s).item() == pytest.approx(total, abs=1e-6)
+
+
+def test_failed_foot_contact_counts_the_feet_down_on_severely_failed_legs():
+    """s_thres 0.1 (Eq. 8): a healthy robot on four feet 0; FR calf at 0.05 with FR down 1; FL hip at 0 with every
+    foot down 1, RL's thigh at 0.5 (a partial failure) not counted; FR calf at 0 and RR calf at 0.09, all down, 2;
+    FR calf at exactly 0.1 (not below s_thres) 0; FR calf at 0 with FR held up 0."""
+    from ftnet.config import FaultCfg
+
+    alpha = torch.ones(6, 12)
+    alpha[1, 2] = 0.05
+    alpha[2, 3], alpha[2, 10] = 0.0, 0.5
+    alpha[3, 2], alpha[3, 8] = 0.0, 0.09
+    alpha[4, 2] = 0.1
+    alpha[5, 2] = 0.0
+    down = torch.ones(6, 4, dtype=torch.bool)
+    down[1, 3] = False
+    down[5, 0] = False
+    s = SimpleNamespace(cfg=SimpleNamespace(faults=FaultCfg()), motor_strength=alpha, foot_contact=down)
+    assert rewards.failed_foot_contact(s).tolist() == [0.0, 1.0, 1.0, 2.0, 0.0, 0.0]

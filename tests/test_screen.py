@@ -36,6 +36,12 @@ def test_share_rows_follow_the_papers_rule(screen):
     assert sf == pytest.approx({"vhip_angle": 0.0, "vhip_acceleration": 0.0, "support_polygon_distance": 0.0,
                                 "vhip_angle_deadzone": -0.72586, "support_polygon_shortfall": -9.8431}, rel=1e-4)
     assert screen.ROWS["acdr"] == ("go1_ft_acdr", {}) and screen.ROWS["acdr_heading"] == ("go1_ft_acdr_heading", {})
+    # the failed foot's penalty at ACDR's constant (-0.1 while a fault is in force): the same cost per step down
+    assert screen.ROWS["acdr_lift"] == ("go1_ft_acdr", {"failed_foot_contact": -0.1})
+    assert screen.ROWS["acdr_lift3"] == ("go1_ft_acdr", {"failed_foot_contact": -0.3})
+    from ftnet.config import HEURISTIC_WEIGHTS
+
+    assert HEURISTIC_WEIGHTS["acdr"]["fault_active"] == -0.1
 
 
 def test_chunks_resume_towards_the_iteration_budget(screen, tmp_path):

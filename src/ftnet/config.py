@@ -260,8 +260,9 @@ HEURISTIC_WEIGHTS = MappingProxyType(
 
 RAMPED_TERMS = frozenset({n for w in HEURISTIC_WEIGHTS.values() for n in w} | {
     "vhip_angle_deadzone", "vhip_acceleration_abs", "support_polygon_distance_fault", "support_polygon_margin",
-    "support_polygon_shortfall", "feet_air_time_variance"})
-"""The terms ``RewardsCfg.heuristic_ramp`` scales: every heuristic variant's, and the other forms of Eqs. 3-6."""
+    "support_polygon_shortfall", "feet_air_time_variance", "failed_foot_contact"})
+"""The terms ``RewardsCfg.heuristic_ramp`` scales: every heuristic variant's, the other forms of Eqs. 3-6 and the
+failed foot's contact penalty."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -294,7 +295,7 @@ class RewardsCfg:
     """Not in the paper: the heuristic terms (:data:`RAMPED_TERMS`) scaled by a factor that rises linearly from 0
     at PPO iteration ``heuristic_ramp[0]`` to 1 at ``heuristic_ramp[1]``, so that a gait forms before they act
     (a reward curriculum; set per iteration by the runner). None: full weight from the start (the paper)."""
-    monitor: tuple[str, ...] = ("vhip_angle", "vhip_acceleration", "support_polygon_distance")
+    monitor: tuple[str, ...] = ("vhip_angle", "vhip_acceleration", "support_polygon_distance", "failed_foot_contact")
     """Terms computed and logged unweighted (``Episode_Monitor/<term>``, the per-step mean over each episode)
     whatever their weight, so variants with and without the heuristics can be compared on the same quantities."""
 

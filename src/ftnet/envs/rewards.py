@@ -171,6 +171,17 @@ def zmp_com_distance(env: EnvState) -> torch.Tensor:
 
 
 @term
+def failed_foot_contact(env: EnvState) -> torch.Tensor:
+    """Not in the paper: the number of feet down on legs with a motor weaker than ``FaultCfg.s_thres`` (a severe
+    failure, Eq. 8's F_s branch, the one whose calf Eq. 9 folds to its limit), 0 on a healthy robot. As a penalty
+    it asks a robot with a severely failed leg to walk on the other three, as the paper's robot does after a
+    complete failure (Sec. IV-B, Fig. 7), where the committed policies limp on the folded leg, its foot down most
+    of the walk (docs/reproduction.md, after a complete failure)."""
+    severe = (env.motor_strength.reshape(-1, 4, 3) < env.cfg.faults.s_thres).any(dim=-1)
+    return (env.foot_contact & severe).float().sum(dim=-1)
+
+
+@term
 def fault_active(env: EnvState) -> torch.Tensor:
     """ACDR variant: 1 while a motor fault is in force, else 0."""
     return env.fault_active.float()

@@ -88,6 +88,11 @@ ROWS: dict[str, tuple[str, dict[str, float]]] = {
     "shortfall": ("go1_ft_paper", {**OFF, **_share(0.05, ("vhip_angle_deadzone", "support_polygon_shortfall"))}),
     "acdr": ("go1_ft_acdr", {}),
     "acdr_heading": ("go1_ft_acdr_heading", {}),
+    # the third screen: ACDR's terms and a penalty on each foot down on a severely failed leg, at ACDR's own weight
+    # (a failed foot down all the time doubles what the fault costs) and at three times it: does it train the
+    # paper's walk on three feet after a complete failure, and what does that cost the recovery?
+    "acdr_lift": ("go1_ft_acdr", {"failed_foot_contact": -0.1}),
+    "acdr_lift3": ("go1_ft_acdr", {"failed_foot_contact": -0.3}),
 }
 """Row name -> (task, reward weights set on top of the task's)."""
 
@@ -271,7 +276,7 @@ def main(argv: list[str] | None = None) -> dict:
     keys = [f"Gait/duty_{leg}" for leg in ("FR", "FL", "RR", "RL")] + ["Gait/lifted_foot_share",
             "Gait/airborne_share", "Gait/in_phase_share", "Gait/diagonal_share",
             "Gait/foot_x_FR", "Gait/foot_x_FL", "Train/mean_reward", "Episode_Reward/tracking_lin_vel",
-            "Episode_Monitor/vhip_acceleration"]
+            "Episode_Monitor/vhip_acceleration", "Episode_Monitor/failed_foot_contact"]
     print("run | it | " + " | ".join(k.split("/")[1] for k in keys))
     for r in records:
         f = r["final_20_iterations"]
