@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 import shutil
+import signal
 import socket
 import subprocess
 import tempfile
@@ -35,7 +37,7 @@ class Browser:
             [chromium_binary(), "--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
              "--enable-unsafe-swiftshader", f"--window-size={width},{height}", "--no-first-run",
              f"--remote-debugging-port={self.port}", f"--user-data-dir={self.profile.name}", "about:blank"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)  # its helpers share its group
         deadline = time.time() + 30
         while True:
             try:
@@ -89,13 +91,28 @@ class Browser:
         return data
 
     def close(self) -> None:
+        """End Chromium and every helper process of its group (renderer, GPU, crash handler), then remove its
+        profile: a helper still writing there as it ends made the removal fail once, so it is retried for 5 s."""
         try:
             self.ws.close()
         except Exception:
             pass
-        self.proc.terminate()
         try:
+            os.killpg(self.proc.pid, signal.SIGTERM)
             self.proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-        self.profile.cleanup()
+        except (ProcessLookupError, subprocess.TimeoutExpired):
+            pass
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)  # the helpers that outlived it
+        except ProcessLookupError:
+            pass
+        self.proc.wait()
+        deadline = time.time() + 5.0
+        while True:
+            try:
+                self.profile.cleanup()
+                return
+            except OSError:
+                if time.time() > deadline:
+                    raise
+                time.sleep(0.25)
