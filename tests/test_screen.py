@@ -39,6 +39,7 @@ def test_share_rows_follow_the_papers_rule(screen):
     # the failed foot's penalty at ACDR's constant (-0.1 while a fault is in force): the same cost per step down
     assert screen.ROWS["acdr_lift"] == ("go1_ft_acdr", {"failed_foot_contact": -0.1})
     assert screen.ROWS["acdr_lift3"] == ("go1_ft_acdr", {"failed_foot_contact": -0.3})
+    assert screen.ROWS["acdr_lift10"] == ("go1_ft_acdr", {"failed_foot_contact": -1.0})
     from ftnet.config import HEURISTIC_WEIGHTS
 
     assert HEURISTIC_WEIGHTS["acdr"]["fault_active"] == -0.1

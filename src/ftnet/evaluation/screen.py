@@ -89,10 +89,13 @@ ROWS: dict[str, tuple[str, dict[str, float]]] = {
     "acdr": ("go1_ft_acdr", {}),
     "acdr_heading": ("go1_ft_acdr_heading", {}),
     # the third screen: ACDR's terms and a penalty on each foot down on a severely failed leg, at ACDR's own weight
-    # (a failed foot down all the time doubles what the fault costs) and at three times it: does it train the
-    # paper's walk on three feet after a complete failure, and what does that cost the recovery?
+    # (a failed foot down all the time doubles what the fault costs), three and ten times it: does it train the
+    # paper's walk on three feet after a complete failure, and what does that cost the recovery? On the second
+    # screen's acdr (seed 1, its training env) -0.1 would cost 1.4 % of the objective while a fault is in force
+    # (docs/results/screen3_penalty_rates.json), so the screen runs -0.3 and -1.0
     "acdr_lift": ("go1_ft_acdr", {"failed_foot_contact": -0.1}),
     "acdr_lift3": ("go1_ft_acdr", {"failed_foot_contact": -0.3}),
+    "acdr_lift10": ("go1_ft_acdr", {"failed_foot_contact": -1.0}),
 }
 """Row name -> (task, reward weights set on top of the task's)."""
 
