@@ -253,13 +253,29 @@ def test_a_variant_over_seeds_is_their_mean_with_pooled_intervals_and_spread():
     assert g["duty"]["RR"] == pytest.approx(0.25) and g["duty_min"]["RR"] == 0.0 and g["duty_min"]["FR"] == 0.6
     assert g["foot_offset_m"]["FR"] == pytest.approx([0.15, 0.0])  # seeds 0.1 and 0.2 m ahead of the COM
     assert g["airborne_share"] == pytest.approx(0.2) and g["in_phase_share"] == pytest.approx(0.47)
-    assert g["airborne_share_per_seed"] == [0.0, 0.4] and g["natural"] is False
+    assert g["airborne_share_per_seed"] == [0.0, 0.4] and g["natural"] is False and g["walks"] is True
     assert r["encoder"]["SsR"] == 100.0 and r["encoder"]["SsR_ci95"] == pytest.approx([97.1, 100.0], abs=0.05)
     assert r["spread"]["encoder"]["DynR"] == [75.0, 100.0]
     assert [s["seed"] for s in r["seeds"]] == [1, 2]
     one = over_seeds(rows[:1], EvalCfg())  # one seed: its own figures, interval over its 64 trials
     assert one["SsR"] == 100.0 and one["SsR_ci95"] == pytest.approx([94.3, 100.0], abs=0.05)
     assert one["gait"]["duty"] == rows[0]["gait"]["duty"] and one["spread"]["DynR"] == [75.0, 75.0]
+
+
+def test_a_row_with_a_seed_that_does_not_walk_says_so():
+    """Seed 2 sits still (mean speed 0.001 of 0.35 m/s commanded): its contact pattern (never airborne, never in
+    phase) would pass the natural line, but the row's gait is not natural, and its table cell says why."""
+    from ftnet.evaluation.protocols import EvalCfg, over_seeds
+    from ftnet.evaluation.table2 import _pattern
+
+    rows = [_seed_row(1, 100.0, 100.0, 0.5, 4, 0.4), _seed_row(2, 100.0, 0.0, 0.0, 2, 0.0)]
+    rows[0]["gait"]["walks"] = True
+    rows[1]["gait"].update(mean_vx=0.001, airborne_share=0.0, in_phase_share=0.0, diagonal_share=0.0, walks=False,
+                           natural=False)
+    g = over_seeds(rows, EvalCfg())["gait"]
+    assert g["walks"] is False and g["natural"] is False
+    assert _pattern({"gait": g}) == "0.00 / 0.02 / 0.30, no (a seed does not walk)"
+    assert _pattern({"gait": over_seeds(rows[:1], EvalCfg())["gait"]}) == "0.00 / 0.04 / 0.60, yes"
 
 
 def test_several_seed_row_prints_spread_and_each_seeds_feet():

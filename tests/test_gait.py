@@ -147,7 +147,8 @@ def _tripod_action(n: int) -> torch.Tensor:
 
 def test_healthy_gait_reports_a_held_up_foot(flat_task):
     """A scripted robot standing on three feet: RR's duty factor 0, the others in contact throughout, three feet in
-    use; holding the default pose instead, all four."""
+    use; holding the default pose instead, all four. Neither moves (commanded 0.35 m/s), so neither walks, and a
+    gait that does not walk is not natural whatever its contact pattern."""
     from ftnet.evaluation.protocols import EvalCfg, healthy_gait, make_eval_env
 
     cfg = EvalCfg()
@@ -157,7 +158,8 @@ def test_healthy_gait_reports_a_held_up_foot(flat_task):
     assert min(g["duty"][leg] for leg in ("FR", "FL", "RL")) > 0.9
     assert g["feet_in_use"] == 3 and g["feet_in_use_per_world"] == [3, 3]
     # three feet down throughout: never airborne, never all four alike, never a diagonal pair alone
-    assert (g["airborne_share"], g["in_phase_share"], g["diagonal_share"]) == (0.0, 0.0, 0.0) and g["natural"]
+    assert (g["airborne_share"], g["in_phase_share"], g["diagonal_share"]) == (0.0, 0.0, 0.0)
+    assert abs(g["mean_vx"]) < 0.05 and not g["walks"] and not g["natural"]  # a walk's pattern, standing still
     # the three loaded feet carry the robot's weight, m g = 12.74 * 9.81 = 125 N
     assert sum(g["load_n"].values()) == pytest.approx(125.0, rel=0.05)
     g = healthy_gait(env, lambda obs: torch.zeros(2, 12), cfg, steps=150, skip=100)

@@ -177,6 +177,26 @@ def test_heuristic_ramp_scales_only_the_heuristic_terms():
         RewardsCfg(heuristic_ramp=(20, 20))
 
 
+def test_heuristic_ramp_terms_ramps_only_the_named_term():
+    """go1_ft_acdr_liftramp's form: ACDR's fault penalty (-0.1) at full weight from the start and the failed foot's
+    penalty (-1.0, here one foot down on the leg whose calf is at alpha 0.05 < s_thres 0.1) ramped over 200-400.
+    Per step, dt 0.02: tracking +0.02, ACDR -0.002, the failed foot -0.02 x factor: 0.018 at iteration 0, 0.008 at
+    300 (factor 0.5), -0.002 from 400 on. A name that is not a heuristic term is refused."""
+    cfg = RewardsCfg(weights={"tracking_lin_vel": 1.0, "fault_active": -0.1, "failed_foot_contact": -1.0},
+                     only_positive_rewards=False, monitor=(), heuristic_ramp=(200, 400),
+                     heuristic_ramp_terms=("failed_foot_contact",))
+    m = rewards.RewardManager(cfg, dt=0.02, num_envs=1, device=torch.device("cpu"))
+    strength = torch.ones(1, 12)
+    strength[0, 2] = 0.05  # FR calf
+    s = state(cfg=SimpleNamespace(rewards=cfg, faults=SimpleNamespace(s_thres=0.1)), fault_active=torch.tensor([True]),
+              motor_strength=strength, foot_contact=torch.tensor([[True, True, False, True]]))
+    assert m.compute(s).item() == pytest.approx(0.018)
+    assert m.set_iteration(300) == 0.5 and m.compute(s).item() == pytest.approx(0.008)
+    assert m.set_iteration(400) == 1.0 and m.compute(s).item() == pytest.approx(-0.002)
+    with pytest.raises(ValueError, match="heuristic_ramp_terms"):
+        RewardsCfg(heuristic_ramp=(0, 1), heuristic_ramp_terms=("tracking_lin_vel",))
+
+
 def test_a_recorded_step_reads_the_ramp_set_between_steps():
     """go1_ft_paper_ramp with the env step recorded (the CPU stand-in of the CUDA graph): at iteration 0 its three
     heuristic terms add nothing to the episode sums; set to iteration 300 between replays, they do, as the eager

@@ -40,6 +40,13 @@ def test_share_rows_follow_the_papers_rule(screen):
     assert screen.ROWS["acdr_lift"] == ("go1_ft_acdr", {"failed_foot_contact": -0.1})
     assert screen.ROWS["acdr_lift3"] == ("go1_ft_acdr", {"failed_foot_contact": -0.3})
     assert screen.ROWS["acdr_lift10"] == ("go1_ft_acdr", {"failed_foot_contact": -1.0})
+    assert screen.ROWS["acdr_lift5"] == ("go1_ft_acdr", {"failed_foot_contact": -0.5})
+    assert screen.ROWS["acdr_lift10_ramp"] == ("go1_ft_acdr_liftramp", {})
+    from ftnet.registry import load_task
+
+    ramp = load_task("go1_ft_acdr_liftramp").env.rewards
+    assert ramp.all_weights()["failed_foot_contact"] == -1.0 and ramp.all_weights()["fault_active"] == -0.1
+    assert ramp.heuristic_ramp == (200, 400) and ramp.heuristic_ramp_terms == ("failed_foot_contact",)
     from ftnet.config import HEURISTIC_WEIGHTS
 
     assert HEURISTIC_WEIGHTS["acdr"]["fault_active"] == -0.1

@@ -295,6 +295,9 @@ class RewardsCfg:
     """Not in the paper: the heuristic terms (:data:`RAMPED_TERMS`) scaled by a factor that rises linearly from 0
     at PPO iteration ``heuristic_ramp[0]`` to 1 at ``heuristic_ramp[1]``, so that a gait forms before they act
     (a reward curriculum; set per iteration by the runner). None: full weight from the start (the paper)."""
+    heuristic_ramp_terms: tuple[str, ...] | None = None
+    """The terms ``heuristic_ramp`` scales; None: all of :data:`RAMPED_TERMS`. E.g. ``("failed_foot_contact",)``
+    ramps that penalty alone and leaves the variant's own terms at full weight from the start."""
     monitor: tuple[str, ...] = ("vhip_angle", "vhip_acceleration", "support_polygon_distance", "failed_foot_contact")
     """Terms computed and logged unweighted (``Episode_Monitor/<term>``, the per-step mean over each episode)
     whatever their weight, so variants with and without the heuristics can be compared on the same quantities."""
@@ -305,6 +308,9 @@ class RewardsCfg:
             raise ValueError(f"heuristics must be one of {sorted(HEURISTIC_WEIGHTS)}, got {self.heuristics!r}")
         if self.heuristic_ramp is not None and not 0 <= self.heuristic_ramp[0] < self.heuristic_ramp[1]:
             raise ValueError(f"heuristic_ramp must be (a, b) with 0 <= a < b, got {self.heuristic_ramp}")
+        if self.heuristic_ramp_terms is not None and not set(self.heuristic_ramp_terms) <= RAMPED_TERMS:
+            raise ValueError(f"heuristic_ramp_terms {sorted(set(self.heuristic_ramp_terms) - RAMPED_TERMS)} are not "
+                             f"heuristic terms; those are {sorted(RAMPED_TERMS)}")
 
     def all_weights(self) -> dict[str, float]:
         """The terms of the selected heuristic variant and ``weights``; a term in both takes its weight from

@@ -30,7 +30,9 @@ recovered, the failed leg's foot is not in use and the other three are (the eval
 
 A gait is *natural* (:func:`is_natural`, issue 54's line for #32's targets at 0.35 m/s) when it is airborne on
 fewer than ``GaitCfg.max_airborne`` (5 %) of its steps and in phase on at most ``GaitCfg.max_in_phase`` (20 %):
-what a Go1 walking or trotting at 0.35 m/s does, and what a pronk or a bound does not.
+what a Go1 walking or trotting at 0.35 m/s does, and what a pronk or a bound does not. The evaluation judges a gait
+only where the robot walks (``walks``: a mean forward speed of at least ``GaitCfg.min_speed_share`` of the command):
+a robot that stands or sits has a contact pattern but no gait, natural or not.
 """
 
 from __future__ import annotations
@@ -57,6 +59,8 @@ class GaitCfg:
     """A natural gait at 0.35 m/s is airborne on fewer than this share of its steps."""
     max_in_phase: float = 0.20
     """A natural gait at 0.35 m/s has all four feet in the same state on at most this share of its steps."""
+    min_speed_share: float = 0.25
+    """A robot walks (and its gait is judged) when its mean forward speed is at least this share of the command."""
 
 
 PATTERNS = ("airborne", "in_phase", "diagonal")

@@ -221,7 +221,8 @@ class RewardManager:
         self.ramp = torch.ones((), device=device)
         """The heuristic terms' factor under ``RewardsCfg.heuristic_ramp`` (:meth:`set_iteration`), changed in place
         so that a recorded env step reads the current value."""
-        self._ramped = torch.tensor([n in RAMPED_TERMS for n in self.names], device=device)
+        ramped = RAMPED_TERMS if cfg.heuristic_ramp_terms is None else frozenset(cfg.heuristic_ramp_terms)
+        self._ramped = torch.tensor([n in ramped for n in self.names], device=device)
         if cfg.heuristic_ramp is not None:
             self.set_iteration(0)
         self.episode_sums = torch.zeros(num_envs, len(self.names), device=device)

@@ -290,8 +290,9 @@ def healthy_gait(env, policy, cfg: EvalCfg, steps: int = 500, skip: int = 100) -
     frame x forward, y left; :func:`ftnet.envs.gait.foot_offsets`); ``feet_in_use``, how many feet have a duty factor
     of at least :class:`ftnet.envs.gait.GaitCfg`'s ``min_duty`` (0.25), with ``feet_in_use_per_world``; the mean
     forward speed and yaw rate (rad/s), each term of the env's reward per second (w_i r_i), and the gait pattern:
-    ``airborne_share``, ``in_phase_share``, ``diagonal_share`` (over all worlds' steps) and ``natural`` (airborne
-    under 5 %, in phase at most 20 %). Definitions: :mod:`ftnet.envs.gait`."""
+    ``airborne_share``, ``in_phase_share``, ``diagonal_share`` (over all worlds' steps), ``walks`` (the mean forward
+    speed at least a quarter of the command) and ``natural`` (it walks, airborne under 5 %, in phase at most 20 %).
+    Definitions: :mod:`ftnet.envs.gait`."""
     from ftnet.envs.gait import PATTERNS, GaitCfg, feet_in_use, foot_offsets, is_natural, pattern_flags
 
     if env.faults is not None:
@@ -321,7 +322,10 @@ def healthy_gait(env, policy, cfg: EvalCfg, steps: int = 500, skip: int = 100) -
                 wz += env.base_ang_vel[:, 2]
     n = max(steps - skip, 1)
     duty = contact / n
-    min_duty = GaitCfg().min_duty
+    gcfg = GaitCfg()
+    min_duty = gcfg.min_duty
+    mean_vx = (vx / n).mean().item()
+    walks = mean_vx >= gcfg.min_speed_share * cfg.speed
     legs = lambda x: dict(zip(go1.LEGS, x.mean(0).tolist()))  # noqa: E731
     shares = dict(zip((f"{k}_share" for k in PATTERNS), (pattern / (n * env.num_envs)).tolist()))
     return {"cmd": [cfg.speed, 0.0, 0.0], "worlds": env.num_envs, "steps": steps, "skip": skip,
@@ -330,8 +334,9 @@ def healthy_gait(env, policy, cfg: EvalCfg, steps: int = 500, skip: int = 100) -
                               zip(go1.LEGS, (offset.sum(0) / contact.sum(0).clamp(min=1.0).unsqueeze(-1)).tolist())},
             "feet_in_use": int(feet_in_use(duty.mean(0), min_duty)),
             "feet_in_use_per_world": feet_in_use(duty, min_duty).tolist(),
-            **shares, "natural": bool(is_natural(shares["airborne_share"], shares["in_phase_share"])),
-            "mean_vx": (vx / n).mean().item(), "yaw_rate": (wz / n).mean().item(),
+            **shares, "walks": walks,
+            "natural": walks and bool(is_natural(shares["airborne_share"], shares["in_phase_share"], gcfg)),
+            "mean_vx": mean_vx, "yaw_rate": (wz / n).mean().item(),
             "reward_per_s": dict(zip(rm.names, (rm.episode_sums.mean(0) / (n * env.dt)).tolist()))}
 
 
@@ -486,7 +491,7 @@ def _gait_over_seeds(gaits: list[dict]) -> dict:
     pattern = {} if any("airborne_share" not in g for g in gaits) else {  # results from before the pattern existed
         **{f"{k}_share": mean(f"{k}_share") for k in PATTERNS},
         **{f"{k}_share_per_seed": [g[f"{k}_share"] for g in gaits] for k in PATTERNS},
-        "natural": all(g["natural"] for g in gaits)}
+        "natural": all(g["natural"] for g in gaits), "walks": all(g.get("walks", True) for g in gaits)}
     return {"feet_in_use": min(g["feet_in_use"] for g in gaits),
             "feet_in_use_per_seed": [g["feet_in_use"] for g in gaits],
             "duty": {leg: mean("duty", leg) for leg in go1.LEGS},

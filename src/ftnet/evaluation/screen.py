@@ -96,6 +96,10 @@ ROWS: dict[str, tuple[str, dict[str, float]]] = {
     "acdr_lift": ("go1_ft_acdr", {"failed_foot_contact": -0.1}),
     "acdr_lift3": ("go1_ft_acdr", {"failed_foot_contact": -0.3}),
     "acdr_lift10": ("go1_ft_acdr", {"failed_foot_contact": -1.0}),
+    # the fourth: between the two (-0.5), and -1.0 ramped in over iterations 200-400 (that term alone), after a
+    # gait has formed (at -1.0 from the start one seed of two never learned to walk)
+    "acdr_lift5": ("go1_ft_acdr", {"failed_foot_contact": -0.5}),
+    "acdr_lift10_ramp": ("go1_ft_acdr_liftramp", {}),
 }
 """Row name -> (task, reward weights set on top of the task's)."""
 

@@ -179,12 +179,14 @@ def _gait(r: dict) -> str:
 
 def _pattern(r: dict) -> str:
     """``0.00 / 0.05 / 0.68, yes``: the healthy gait's airborne, in-phase and diagonal-pair shares and whether it is
-    natural (:func:`ftnet.envs.gait.is_natural`; over several seeds, every seed); ``-`` for a result without them."""
+    natural (:func:`ftnet.envs.gait.is_natural`; over several seeds, every seed); ``no (a seed does not walk)`` where
+    a seed's robot stands or sits instead (``walks``); ``-`` for a result without them."""
     g = r.get("gait") or {}
     if "airborne_share" not in g:
         return "-"
     shares = " / ".join(f"{g[f'{k}_share']:.2f}" for k in ("airborne", "in_phase", "diagonal"))
-    return f"{shares}, {'yes' if g['natural'] else 'no'}"
+    verdict = "yes" if g["natural"] else "no" if g.get("walks", True) else "no (a seed does not walk)"
+    return f"{shares}, {verdict}"
 
 
 def _three_feet(r: dict) -> str:
