@@ -191,6 +191,7 @@ def test_pack_only_brings_back_whole_checkpoints_to_resume_elsewhere(screen, tmp
     assert [r["checkpoint"] for r in out["runs"]] == ["shortfall_s1/model_0.pt"]
     chunk, = out["runs"][0]["chunks"]  # the one chunk's summary, from its train.py output
     assert chunk["last_iteration"] == 0 and chunk["env_steps"] == 2 * 24 and chunk["num_envs"] == 2
+    assert out["num_envs"] == 2  # the worlds the run trained with, not --pack_only's unused default (4096)
     whole = tmp_path / "pack.shortfall_s1.model_0.pt"
     original = next(logdir.glob("go1_ft_paper/*_shortfall_s1/model_0.pt"))
     assert whole.read_bytes() == original.read_bytes()
@@ -206,3 +207,10 @@ def test_pack_only_brings_back_whole_checkpoints_to_resume_elsewhere(screen, tmp
                            "shortfall", 1)
     assert screen.train_command("go1_ft_paper", {}, "shortfall", 1, args, dirs)[-6:] == [
         "--load_run", str(elsewhere), "--checkpoint", "0", "--max_iterations", "2"]
+    # --also_pack: a later checkpoint (here a copy named model_5) is the last, and the one of iteration 0 (before an
+    # adaptor phase, say) travels beside it; an iteration the run never saved (3) is left out, not an error
+    (original.parent / "model_5.pt").write_bytes(original.read_bytes())
+    screen.main(common + ["--out", str(tmp_path / "pack2"), "--pack_only", "--also_pack", "0", "3"])
+    with tarfile.open(tmp_path / "pack2.tar.gz") as tar:
+        models = sorted(n for n in tar.getnames() if n.endswith(".pt"))
+    assert models == ["shortfall_s1/model_0.pt", "shortfall_s1/model_5.pt"]

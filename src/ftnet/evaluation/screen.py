@@ -13,12 +13,14 @@ phase's (the task's ``AdaptorCfg.after_iterations``, or ``--adaptor_iterations``
 finished iteration.
 
 Then ``OUT.json`` holds one record per run (row, seed, task, the reward weights the row sets, iterations done, the
-means over its last 20 iterations of ``Gait/*``, ``Episode_Monitor/*``, the tracking reward and the mean
-reward, each chunk's wall time, steps per second and card) and ``OUT.tar.gz`` each run's actor-only last checkpoint, ``config.json`` and learning curve
-(``<row>_s<seed>/``); ``--full_checkpoints`` copies each run's whole last checkpoint to ``OUT.<row>_s<seed>.model_<it>.pt``
-(about 7 MB), to resume on another machine from ``<logdir>/<experiment>/<any>_<row>_s<seed>/model_<it>.pt``. ``--pack_only`` writes both from the logdir without training, e.g. from a
-second shell while a screen runs. The study itself (why these rows,
-what they showed) is in docs/reproduction.md.
+means over its last 20 iterations of ``Gait/*``, ``Episode_Monitor/*``, the tracking reward and the mean reward,
+each chunk's wall time, steps per second and card) and ``OUT.tar.gz`` each run's actor-only last checkpoint,
+``config.json`` and learning curve (``<row>_s<seed>/``); ``--also_pack 999`` adds each run's actor-only checkpoint
+of that iteration (the last before the adaptor phase, whose E_phi the phase then changes). ``--full_checkpoints``
+copies each run's whole last checkpoint to ``OUT.<row>_s<seed>.model_<it>.pt`` (about 7 MB), to resume on another
+machine from ``<logdir>/<experiment>/<any>_<row>_s<seed>/model_<it>.pt``. ``--pack_only`` writes both from the
+logdir without training, e.g. from a second shell while a screen runs. The study itself (why these rows, what they
+showed) is in docs/reproduction.md.
 """
 
 from __future__ import annotations
@@ -211,6 +213,9 @@ def main(argv: list[str] | None = None) -> dict:
                    help="train nothing: write OUT.json and OUT.tar.gz from what the logdir holds (while trainings run)")
     p.add_argument("--full_checkpoints", action="store_true",
                    help="also copy each run's whole last checkpoint (critic, optimiser: resumable elsewhere) beside OUT")
+    p.add_argument("--also_pack", type=int, nargs="+", default=[], metavar="IT",
+                   help="also pack each run's actor-only checkpoint of these iterations where it has one, e.g. 999: "
+                        "the last before the adaptor phase, whose E_phi the phase then changes")
     args = p.parse_args(argv)
     from ftnet.registry import load_task
     from ftnet.learning.runner import policy_checkpoint
@@ -268,6 +273,11 @@ def main(argv: list[str] | None = None) -> dict:
                 tar.add(policy_checkpoint(last[0], Path(tmp) / f"{name}.pt", critic=False), f"{name}/model_{last[1]}.pt")
                 if args.full_checkpoints:
                     shutil.copyfile(last[0], args.out.with_name(f"{args.out.name}.{name}.model_{last[1]}.pt"))
+            for it in sorted(set(args.also_pack) - {last[1] if last else None}):
+                found = [f for d in dirs for f in d.glob(f"model_{it}.pt")]
+                if found:
+                    tar.add(policy_checkpoint(found[-1], Path(tmp) / f"{name}_{it}.pt", critic=False),
+                            f"{name}/model_{it}.pt")
             tar.add(dirs[-1] / "config.json", f"{name}/config.json")
             if log_path(args.logdir, row, seed).exists():
                 tar.add(log_path(args.logdir, row, seed), f"{name}/train.log")
@@ -275,9 +285,12 @@ def main(argv: list[str] | None = None) -> dict:
             tar.add(Path(tmp) / f"{name}_curve.json", f"{name}/curve.json")
     import torch
 
+    # --pack_only trains nothing, so its --num_envs is only the parser's default: the worlds are the chunks' own.
+    chunk_envs = sorted({c["num_envs"] for r in records for c in r["chunks"] if c.get("num_envs")})
+    num_envs = (chunk_envs[0] if len(chunk_envs) == 1 else chunk_envs or None) if args.pack_only else args.num_envs
     out = {"card": card_name("cuda" if torch.cuda.is_available() else "cpu"),
            "date": time.strftime("%Y-%m-%d"), "command": command_line("python -m ftnet.evaluation.screen", argv),
-           "num_envs": args.num_envs, "iterations": args.iterations, "seconds": round(time.monotonic() - t0, 1),
+           "num_envs": num_envs, "iterations": args.iterations, "seconds": round(time.monotonic() - t0, 1),
            "runs": records}
     args.out.with_suffix(".json").write_text(json.dumps(out, indent=1))
     keys = [f"Gait/duty_{leg}" for leg in ("FR", "FL", "RR", "RL")] + ["Gait/lifted_foot_share",
