@@ -6,6 +6,7 @@ import json
 import sys
 from pathlib import Path
 
+import pytest
 import torch
 
 from ftnet.evaluation.analysis import ReestablishNet, integrated_gradients, linear_probe_accuracy, train_reestablish
@@ -118,3 +119,21 @@ def test_a_shrunk_latent_moves_part_of_the_way_from_the_first():
     assert [half(x).item() for x in (2, 4, 10)] == [2.0, 3.0, 6.0]
     whole = shrunk(lambda x: torch.tensor(float(x)), 1.0)
     assert [whole(x).item() for x in (2, 4, 10)] == [2.0, 4.0, 10.0]
+
+
+def test_the_share_of_a_move_one_latent_follows():
+    """scripts/adaptor/adaptor_gap.py's ``follow``: d_theta = (2, 0) and d_phi = (1, 1) give beta = <(1, 1), (2, 0)> /
+    ||(2, 0)||^2 = 2 / 4 = 0.5 and cosine 2 / sqrt(2 * 4) = 0.707; d_phi = 0.75 d_theta gives 0.75 and 1; entries off the
+    mask (and NaN ones) do not count; an empty mask gives None."""
+    from conftest import load_script
+
+    followed = load_script("adaptor/adaptor_gap").shift_followed
+    d_theta = torch.tensor([[2.0, 0.0], [2.0, 0.0], [5.0, 5.0], [float("nan"), 0.0]])
+    d_phi = torch.tensor([[1.0, 1.0], [1.5, 0.0], [-9.0, 9.0], [1.0, 1.0]])
+    half = followed(d_phi, d_theta, torch.tensor([True, False, False, True]))
+    assert half["beta"] == pytest.approx(0.5) and half["cosine"] == pytest.approx(2 ** -0.5)
+    most = followed(d_phi, d_theta, torch.tensor([False, True, False, False]))
+    assert most["beta"] == pytest.approx(0.75) and most["cosine"] == pytest.approx(1.0)
+    both = followed(d_phi, d_theta, torch.tensor([True, True, False, False]))  # (2 + 3) / (4 + 4)
+    assert both["beta"] == pytest.approx(5 / 8)
+    assert followed(d_phi, d_theta, torch.zeros(4, dtype=torch.bool)) == {"beta": None, "cosine": None}

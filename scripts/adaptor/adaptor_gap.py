@@ -8,7 +8,14 @@ reads from the history, e_phi, and the one E_theta reads from the true parameter
 ||e_theta - e_theta,healthy|| (how far the fault moves the target) beside it. Reported per failed leg and per phase:
 before the fault, the recovery window (``recovery_s`` = 3 s after the onset) and after it; for the trials that
 fell, the gap over the 0.5 s before the fall against the same phase in the trials that did not. Steps after a
-fall (the env resets the world) are left out. Prints one table and, with ``--json``, writes the figures.
+fall (the env resets the world) are left out. ``follow`` says how far E_phi goes along E_theta's move: with each
+latent's change from its value the step before the onset, d_phi and d_theta, the least-squares scalar
+
+    beta = sum <d_phi, d_theta> / sum ||d_theta||^2        (over the phase's steps and the leg's trials)
+
+(1: E_phi follows all of the way, 0.5: half of it; the ``--shrinks`` beta of ``scripts/adaptor/latent_noise.py``
+drives the policy with E_theta moved that share), and the cosine sum <d_phi, d_theta> / sqrt(sum ||d_phi||^2 sum
+||d_theta||^2) (1: the same direction). Prints one table and, with ``--json``, writes the figures.
 """
 
 from __future__ import annotations
@@ -25,6 +32,21 @@ from ftnet.evaluation.protocols import EvalCfg, fault_tolerant, make_eval_env, p
 PHASES = ("before", "window", "after")
 
 
+def shift_followed(d_phi: torch.Tensor, d_theta: torch.Tensor, mask: torch.Tensor) -> dict:
+    """How far one latent's change d_phi (..., dim) goes along another's, d_theta, over the entries where ``mask``
+    (...) holds: ``beta``, the least-squares scalar of d_phi ~ beta d_theta, sum <d_phi, d_theta> / sum
+    ||d_theta||^2, and ``cosine``, sum <d_phi, d_theta> / sqrt(sum ||d_phi||^2 sum ||d_theta||^2). None where the
+    mask is empty or d_theta is zero."""
+    m = mask & ~torch.isnan(d_phi).any(-1) & ~torch.isnan(d_theta).any(-1)
+    if not m.any():
+        return {"beta": None, "cosine": None}
+    a, b = d_phi[m], d_theta[m]
+    dot, bb, aa = (a * b).sum(), (b * b).sum(), (a * a).sum()
+    if bb <= 0:
+        return {"beta": None, "cosine": None}
+    return {"beta": float(dot / bb), "cosine": float(dot / torch.sqrt(aa * bb)) if aa > 0 else None}
+
+
 def adaptor_gap(task, checkpoint, trials: int = 64, device: str = "cpu", cfg: EvalCfg = EvalCfg()) -> dict:
     from ftnet.learning.runner import load_policy
 
@@ -37,6 +59,7 @@ def adaptor_gap(task, checkpoint, trials: int = 64, device: str = "cpu", cfg: Ev
     gap = torch.full((steps, n), float("nan"), device=env.device)
     shift = torch.full((steps, n), float("nan"), device=env.device)
     healthy = []
+    latents = {}  # "theta", "phi": (steps, n, dim), NaN where not recorded
 
     fallen_before = torch.zeros(n, dtype=torch.bool, device=env.device)
 
@@ -47,6 +70,10 @@ def adaptor_gap(task, checkpoint, trials: int = 64, device: str = "cpu", cfg: Ev
         alive = ~fallen_before  # the step a world falls in still belongs to its trial
         gap[k] = torch.where(alive, torch.linalg.norm(e_phi - e_theta, dim=-1), float("nan"))
         shift[k] = torch.where(alive, torch.linalg.norm(e_theta - healthy[0], dim=-1), float("nan"))
+        for name, e in (("theta", e_theta), ("phi", e_phi)):
+            if name not in latents:
+                latents[name] = torch.full((steps, n, e.shape[-1]), float("nan"), device=env.device)
+            latents[name][k] = torch.where(alive.unsqueeze(-1), e, float("nan"))
         fallen_before.copy_(fell)
 
     with torch.inference_mode():
@@ -56,6 +83,8 @@ def adaptor_gap(task, checkpoint, trials: int = 64, device: str = "cpu", cfg: Ev
     phase_masks = {"before": k < onset, "window": (k >= onset) & (k <= window_end), "after": k > window_end}
     fall_step = torch.where(torch.isnan(gap), -1, k).amax(dim=0)  # last recorded step per world
     pre_fall = (k > fall_step - int(0.5 / env.dt)) & (k <= fall_step)
+    worlds = torch.arange(n, device=env.device)
+    moved = {name: lat - lat[(onset - 1).clamp(min=0), worlds] for name, lat in latents.items()}
 
     def mean(x, mask):
         """Mean of x over mask where recorded; None where nothing was."""
@@ -65,11 +94,13 @@ def adaptor_gap(task, checkpoint, trials: int = 64, device: str = "cpu", cfg: Ev
     legs = torch.arange(n, device=env.device) % 4
     out = {"task": task.name, "checkpoint": str(checkpoint), "trials": n,
            "DynR_per_leg": per_leg(dyn["recovered"]), "FTL_per_leg": per_leg(fault_tolerant(dyn, cfg)),
-           "gap": {}, "target_shift": {}, "falls": {}}
+           "gap": {}, "target_shift": {}, "follow": {}, "falls": {}}
     for i, leg in enumerate(go1.LEGS):
         on_leg = legs == i
         out["gap"][leg] = {p: mean(gap, m & on_leg) for p, m in phase_masks.items()}
         out["target_shift"][leg] = {p: mean(shift, m & on_leg) for p, m in phase_masks.items()}
+        out["follow"][leg] = {p: shift_followed(moved["phi"], moved["theta"], phase_masks[p] & on_leg)
+                              for p in ("window", "after")}
         fell = dyn["fell"] & on_leg
         out["falls"][leg] = {"trials": int(fell.sum()), "gap_last_0.5_s": mean(gap, pre_fall & fell),
                              "gap_window_not_fallen": mean(gap, phase_masks["window"] & on_leg & ~dyn["fell"])}
@@ -88,12 +119,14 @@ def main(argv: list[str] | None = None) -> dict:
     task, ckpt = cli.task_and_checkpoint(a.task, a.checkpoint, "logs", -1, default_task="go1_ft")
     out = adaptor_gap(task, ckpt, a.trials, a.device)
     print(f"{out['checkpoint']}: ||e_phi - e_theta|| before / window / after, ||e_theta - e_theta,healthy|| "
-          "window, DynR, falls (gap over their last 0.5 s)")
+          "window, E_phi's share of E_theta's move (beta, cosine) window / after, DynR, falls (gap over their last 0.5 s)")
     for leg in go1.LEGS:
         g, f = out["gap"][leg], out["falls"][leg]
         last = f"{f['gap_last_0.5_s']:.2f}" if f["gap_last_0.5_s"] is not None else "-"
+        fw = " / ".join("-" if v["beta"] is None else f"{v['beta']:.2f}, "
+                        + ("-" if v["cosine"] is None else f"{v['cosine']:.2f}") for v in out["follow"][leg].values())
         print(f"{leg}: {g['before']:.2f} / {g['window']:.2f} / {g['after']:.2f}, "
-              f"{out['target_shift'][leg]['window']:.2f}, {out['DynR_per_leg'][leg]:.0f} %, {f['trials']} ({last})")
+              f"{out['target_shift'][leg]['window']:.2f}, {fw}, {out['DynR_per_leg'][leg]:.0f} %, {f['trials']} ({last})")
     cli.write_json(a.json, {"date": date.today().isoformat(), "card": a.device,
                             "command": cli.command_line("python scripts/adaptor/adaptor_gap.py", argv), **out})
     return out
