@@ -194,6 +194,27 @@ def test_gait_after_a_complete_failure_by_hand():
     assert _three_feet({"after_failure": both}) == "66.7 (0.10)"
 
 
+def test_speed_on_three_feet_against_the_other_recovered_trials_by_hand():
+    """Four trials (FR, FL, RR, RL failed), the first three recovered: FR held up (three feet) at 0.10 m/s, FL still
+    in use at 0.30, RR held up at 0.20, the fallen RL trial at 0.35 does not count. On three feet (0.10 + 0.20) / 2 =
+    0.15, otherwise 0.30; by leg FR 0.10 / none, FL none / 0.30. Pooled with a seed whose one FR trial walks on three
+    at 0.25: on three (0.15 x 2 + 0.25) / 3 = 0.1833, otherwise 0.30 from the first seed's one trial."""
+    from ftnet.evaluation.protocols import _after_failure_over_seeds, gait_after_failure
+
+    a = gait_after_failure({**_walk_on([True, True, True, False], [[0.0, 0.6, 0.6, 0.6], [0.6, 0.5, 0.6, 0.6],
+                                                                   [0.6, 0.6, 0.0, 0.6], [0.0] * 4]),
+                            "mean_speed": torch.tensor([0.10, 0.30, 0.20, 0.35])})
+    assert a["three_feet_trials"] == 2
+    assert a["speed_on_three"] == pytest.approx(0.15) and a["speed_otherwise"] == pytest.approx(0.30)
+    assert (a["per_leg"]["FR"]["speed_on_three"], a["per_leg"]["FR"]["speed_otherwise"]) == (pytest.approx(0.10), None)
+    assert (a["per_leg"]["FL"]["speed_on_three"], a["per_leg"]["FL"]["speed_otherwise"]) == (None, pytest.approx(0.30))
+    b = gait_after_failure({**_walk_on([True], [[0.0, 0.6, 0.6, 0.6]]), "mean_speed": torch.tensor([0.25])})
+    both = _after_failure_over_seeds([a, b])
+    assert both["speed_on_three"] == pytest.approx(0.55 / 3) and both["speed_otherwise"] == pytest.approx(0.30)
+    assert both["per_leg"]["RL"]["speed_on_three"] is None
+    assert "speed_on_three" not in _after_failure_over_seeds([a, gait_after_failure(_walk_on([True], [[0.0] * 4]))])
+
+
 def test_table_groups_split_table2_from_the_heuristic_benchmark():
     """The paper's two tables: Table II compares policy inputs under FT-Net's reward (ftnet, encnetparam, netparam,
     drparam); the heuristic benchmark compares heuristic terms with FT-Net's policy (ftnet, none, gcpo, acdr).

@@ -226,8 +226,11 @@ def gait_after_failure(dyn: dict) -> dict:
     (:func:`ftnet.envs.gait.on_three_feet`), with its counts ``three_feet_trials`` and ``recovered_trials``;
     ``failed_foot_duty``: the failed foot's mean duty factor over them, ``failed_foot_load``: the share of the
     robot's weight on the ground it carries (its mean normal force over all four's, where ``dyn`` has
-    ``load_after``): a foot dragged along on a limp calf touches the ground without carrying the robot; ``per_leg``:
-    the same by failed leg, with each foot's mean duty factor (``duty``; None where no trial of that leg recovered)."""
+    ``load_after``): a foot dragged along on a limp calf touches the ground without carrying the robot;
+    ``speed_on_three`` and ``speed_otherwise`` [m/s] (where ``dyn`` has ``mean_speed``): the mean forward speed after
+    the window of the recovered trials on three feet and of the other recovered ones (None where there are none),
+    what walking on three feet costs in speed (FTL's line is half the command); ``per_leg``: the same by failed leg,
+    with each foot's mean duty factor (``duty``; None where no trial of that leg recovered)."""
     from ftnet.envs.gait import on_three_feet
 
     rec, duty = dyn["recovered"], dyn["duty_after"]
@@ -236,6 +239,7 @@ def gait_after_failure(dyn: dict) -> dict:
     own = duty.gather(1, failed.unsqueeze(1)).squeeze(1)
     load = dyn.get("load_after")
     share = (load.gather(1, failed.unsqueeze(1)).squeeze(1) / load.sum(1).clamp(min=1e-6)) if load is not None else None
+    speed = dyn.get("mean_speed")
 
     def summary(mask) -> dict:
         n = int(mask.sum())
@@ -244,6 +248,9 @@ def gait_after_failure(dyn: dict) -> dict:
                "failed_foot_duty": own[mask].mean().item() if n else None}
         if share is not None:
             out["failed_foot_load"] = share[mask].mean().item() if n else None
+        if speed is not None:
+            for key, which in (("speed_on_three", mask & three), ("speed_otherwise", mask & ~three)):
+                out[key] = speed[which].mean().item() if bool(which.any()) else None
         return out
 
     out = summary(rec)
@@ -256,8 +263,8 @@ def gait_after_failure(dyn: dict) -> dict:
 
 
 def _after_failure_over_seeds(rows: list[dict]) -> dict:
-    """:func:`gait_after_failure` over seeds: the trials pooled (counts summed, duty factors and load shares
-    weighted by them; the load share only where every seed has it)."""
+    """:func:`gait_after_failure` over seeds: the trials pooled (counts summed, duty factors, load shares and speeds
+    weighted by them; the load share and the speeds only where every seed has them)."""
     def pool(parts: list[dict]) -> dict:
         n = sum(p["recovered_trials"] for p in parts)
         k = sum(p["three_feet_trials"] for p in parts)
@@ -269,6 +276,11 @@ def _after_failure_over_seeds(rows: list[dict]) -> dict:
                "failed_foot_duty": weighted("failed_foot_duty")}
         if all("failed_foot_load" in p for p in parts):
             out["failed_foot_load"] = weighted("failed_foot_load")
+        if all("speed_on_three" in p for p in parts):
+            for key, count in (("speed_on_three", lambda p: p["three_feet_trials"]),
+                               ("speed_otherwise", lambda p: p["recovered_trials"] - p["three_feet_trials"])):
+                m = sum(count(p) for p in parts)
+                out[key] = sum(p[key] * count(p) for p in parts if count(p)) / m if m else None
         return out
 
     out = pool(rows)
