@@ -969,11 +969,13 @@ def test_a_busy_local_port_is_an_error_not_a_deaf_run(bundle, tmp_path):
 def test_the_log_is_written_while_it_runs(bundle, tmp_path):
     """Real time: log.jsonl holds records while the robot still walks (a crash then keeps what ran), and at the end
     one line per record, the same as the records; with rt_priority, ctrl.runtime says whether SCHED_FIFO and
-    mlockall were granted."""
+    mlockall were granted. The policy's deadline is 10 periods here, not 3: this test is about the log, and a
+    2-core machine running the whole suite once stalled the policy thread 64 ms (the watchdog's own rule has its
+    test, ``test_each_rule_ends_in_damping``)."""
     robot = SimRobot()
     server = SimRobotServer(robot).start()
     link = UdpLink("127.0.0.1", server.port)
-    ctrl = Controller(bundle, DeployCfg(), (0.3, 0.0, 0.0), duration=3.0)
+    ctrl = Controller(bundle, DeployCfg(safety=SafetyCfg(deadline_periods=10.0)), (0.3, 0.0, 0.0), duration=3.0)
     path = tmp_path / "log.jsonl"
     seen = {}
 
