@@ -56,21 +56,13 @@ def adaptor_gap(task, checkpoint, trials: int = 64, device: str = "cpu", cfg: Ev
     if not hasattr(actor, "adaptor_latent"):
         cli.fail(f"{task.name} has no adaptor E_phi")
     n, steps = env.num_envs, int((cfg.onset_s + cfg.recovery_s + cfg.walk_s) / env.dt) + 2
-    gap = torch.full((steps, n), float("nan"), device=env.device)
-    shift = torch.full((steps, n), float("nan"), device=env.device)
-    healthy = []
-    latents = {}  # "theta", "phi": (steps, n, dim), NaN where not recorded
+    latents = {}  # "theta", "phi": (steps, n, dim), NaN where not recorded (step 0, and after a fall)
 
     fallen_before = torch.zeros(n, dtype=torch.bool, device=env.device)
 
     def observe(k, obs, fell):
-        e_theta, e_phi = actor.encoder_latent(obs), actor.adaptor_latent(obs)
-        if k == 1:
-            healthy.append(e_theta.clone())
         alive = ~fallen_before  # the step a world falls in still belongs to its trial
-        gap[k] = torch.where(alive, torch.linalg.norm(e_phi - e_theta, dim=-1), float("nan"))
-        shift[k] = torch.where(alive, torch.linalg.norm(e_theta - healthy[0], dim=-1), float("nan"))
-        for name, e in (("theta", e_theta), ("phi", e_phi)):
+        for name, e in (("theta", actor.encoder_latent(obs)), ("phi", actor.adaptor_latent(obs))):
             if name not in latents:
                 latents[name] = torch.full((steps, n, e.shape[-1]), float("nan"), device=env.device)
             latents[name][k] = torch.where(alive.unsqueeze(-1), e, float("nan"))
@@ -78,13 +70,16 @@ def adaptor_gap(task, checkpoint, trials: int = 64, device: str = "cpu", cfg: Ev
 
     with torch.inference_mode():
         dyn = recovery_trials(env, policy, (cfg.speed, 0.0, 0.0), cfg, cfg.walk_s, observe=observe)
+    theta, phi = latents["theta"], latents["phi"]
+    gap = torch.linalg.norm(phi - theta, dim=-1)
+    shift = torch.linalg.norm(theta - theta[1], dim=-1)  # from the first step's latent, the healthy robot's
     onset, window_end = dyn["onset"].to(env.device), dyn["window_end"].to(env.device)
     k = torch.arange(steps, device=env.device).unsqueeze(1)
     phase_masks = {"before": k < onset, "window": (k >= onset) & (k <= window_end), "after": k > window_end}
     fall_step = torch.where(torch.isnan(gap), -1, k).amax(dim=0)  # last recorded step per world
     pre_fall = (k > fall_step - int(0.5 / env.dt)) & (k <= fall_step)
     worlds = torch.arange(n, device=env.device)
-    moved = {name: lat - lat[(onset - 1).clamp(min=0), worlds] for name, lat in latents.items()}
+    moved = {name: lat - lat[(onset - 1).clamp(min=1), worlds] for name, lat in latents.items()}
 
     def mean(x, mask):
         """Mean of x over mask where recorded; None where nothing was."""

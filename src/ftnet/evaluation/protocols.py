@@ -269,18 +269,18 @@ def _after_failure_over_seeds(rows: list[dict]) -> dict:
         n = sum(p["recovered_trials"] for p in parts)
         k = sum(p["three_feet_trials"] for p in parts)
 
-        def weighted(key):
-            return sum(p[key] * p["recovered_trials"] for p in parts if p["recovered_trials"]) / n if n else None
+        def weighted(key, count=lambda p: p["recovered_trials"]):
+            """``key``'s mean over the seeds, each weighted by its ``count`` of trials; None where there are none."""
+            m = sum(count(p) for p in parts)
+            return sum(p[key] * count(p) for p in parts if count(p)) / m if m else None
 
         out = {"recovered_trials": n, "three_feet_trials": k, "three_feet": 100.0 * k / n if n else None,
                "failed_foot_duty": weighted("failed_foot_duty")}
         if all("failed_foot_load" in p for p in parts):
             out["failed_foot_load"] = weighted("failed_foot_load")
         if all("speed_on_three" in p for p in parts):
-            for key, count in (("speed_on_three", lambda p: p["three_feet_trials"]),
-                               ("speed_otherwise", lambda p: p["recovered_trials"] - p["three_feet_trials"])):
-                m = sum(count(p) for p in parts)
-                out[key] = sum(p[key] * count(p) for p in parts if count(p)) / m if m else None
+            out["speed_on_three"] = weighted("speed_on_three", lambda p: p["three_feet_trials"])
+            out["speed_otherwise"] = weighted("speed_otherwise", lambda p: p["recovered_trials"] - p["three_feet_trials"])
         return out
 
     out = pool(rows)
