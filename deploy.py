@@ -6,8 +6,8 @@ robot driven through its low-level interface, a state machine, a safety layer, a
     python deploy.py --load_run pretrained/go1_ft_acdr --robot go1 --robot_ip 127.0.0.1 --robot_port 8007
     python deploy.py --load_run RUN --robot go1 --robot_ip ROBOT_IP                  # a real Go1: docs/deploy.md first
 
-``--robot sim`` starts the simulated robot in this process (MuJoCo C, 127.0.0.1) and talks to it with this
-package's codec; ``--robot go1`` goes through Unitree's Go1 SDK binding to the address you give (no default). Without
+``--robot sim`` starts the simulated robot (MuJoCo C, 127.0.0.1; in a process of its own, or with ``--lockstep`` in
+this one) and talks to it with this package's codec; ``--robot go1`` goes through Unitree's Go1 SDK binding to the address you give (no default). Without
 ``--duration`` (simulated robot only) an operator drives it: keyboard (s Enter: stand up, then start the policy; q
 Enter: stop; c Enter, standing: calibrate the feet) or the remote (R1 + R2 + A: stand up, then policy; select or L2 + B: e-stop; the sticks: v_x, v_y, yaw
 rate). Ctrl-C damps the motors and ends. The exit status says how it ended (docs/deploy.md, Endings); docs/deploy.md
@@ -116,7 +116,8 @@ def main(argv: list[str] | None = None) -> dict:
                    "folder (adaptor.pt, actor.pt, deploy.json)")
     p.add_argument("--checkpoint", type=int, default=-1)
     p.add_argument("--robot", choices=("sim", "go1"), required=True,
-                   help="sim: the simulated robot in this process on 127.0.0.1; go1: Unitree's SDK to --robot_ip")
+                   help="sim: the simulated robot on 127.0.0.1 (python -m ftnet.deploy.sim_robot, started for this run); "
+                   "go1: Unitree's SDK to --robot_ip")
     p.add_argument("--robot_ip", default=None, help="--robot go1: the robot's address (no default)")
     p.add_argument("--robot_port", type=int, default=8007, help="--robot go1: the robot's UDP port (Go1: 8007)")
     p.add_argument("--local_port", type=int, default=8080, help="--robot go1: the local UDP port (Go1: 8080)")
@@ -185,14 +186,25 @@ def main(argv: list[str] | None = None) -> dict:
     cmd = cli.parse_cmd(args.cmd)
 
     server = robot = None
-    if args.robot == "sim":
+    if args.robot == "sim" and args.lockstep:  # a virtual clock: this process steps it
         from ftnet.deploy.sim_robot import SimRobot, SimRobotServer
         from ftnet.deploy.transport import UdpLink
 
         robot = SimRobot(args.model, robot_faults, foot_raw_per_newton=foot)
-        server = SimRobotServer(robot, 0, "127.0.0.1", lockstep=args.lockstep).start()
+        server = SimRobotServer(robot, 0, "127.0.0.1", lockstep=True).start()
         link = UdpLink("127.0.0.1", server.port)
         where = f"simulated Go1 ({args.model}) on 127.0.0.1:{server.port}"
+    elif args.robot == "sim":  # the wall clock: the robot a process of its own, as a robot is (ftnet.deploy.served)
+        from ftnet.deploy.served import Served
+        from ftnet.deploy.transport import UdpLink
+
+        try:
+            server = Served("ftnet.deploy.sim_robot", "--model", args.model, "--foot_raw_per_newton", str(foot),
+                            *[f"--fault={f}" for f in args.robot_fault])
+        except RuntimeError as e:
+            cli.fail(str(e))
+        link = UdpLink("127.0.0.1", server.port)
+        where = f"simulated Go1 ({args.model}, a process of its own) on 127.0.0.1:{server.port}"
     else:
         from ftnet.deploy.transport import SdkLink
 

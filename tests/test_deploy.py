@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import signal
 import socket
 import struct
 import subprocess
@@ -29,6 +30,7 @@ from ftnet.deploy.estimate import feet_in_body, trunk_height  # noqa: E402
 from ftnet.deploy.runtime import (Controller, DeployCfg, PolicyBundle, collector_off, run_lockstep,  # noqa: E402
                                   run_realtime, summary)
 from ftnet.deploy.safety import SafetyCfg, check_state, clamp_targets  # noqa: E402
+from ftnet.deploy.served import Served  # noqa: E402
 from ftnet.deploy.sim_robot import SimRobot, SimRobotServer  # noqa: E402
 from ftnet.deploy.transport import UdpLink, check_address, free_udp_port  # noqa: E402
 from ftnet import go1  # noqa: E402
@@ -401,6 +403,29 @@ def test_targets_within_the_sdks_joint_limits_and_a_torque_fraction():
     assert half[0] == pytest.approx(0.5 * 23.7 / 30 * (1 + 1e-5))
 
 
+def test_no_target_further_past_the_sdks_limits_than_the_joint():
+    """By hand, Kp 50, Kd 2 (effort: thigh 23.7, calf 35.55 N m). An FR calf at -0.85 rad (inside the SDK's -0.837)
+    turning at +30 rad/s, asked for -1.8: the torque band alone wants Kp (q_des - q) - Kd dq = -35.55, q_des =
+    -0.85 + (60 - 35.55) / 50 = -0.361, past the stop and ahead of the joint; with the SDK's limits it gets -0.837
+    (without them, sim-to-sim's targets, the band's -0.361 stands). An RR thigh lying at 4.03 rad (past 2.966),
+    asked for 2.0: the band's 4.03 - 23.7 / 50 = 3.556 stands, between the stop and the joint. The same thigh at 3.2
+    turning outward at +20 rad/s, asked for 2.966: the band would want 3.2 + (40 - 23.7) / 50 = 3.526, further out
+    than the joint; it gets the joint's own 3.2."""
+    kd, e = np.full(12, 2.0), 1 + 1e-5
+    q = np.asarray(go1.DEFAULT_JOINT_POS, dtype=float).copy()
+    q_des, dq = q.copy(), np.zeros(12)
+    q[2], dq[2], q_des[2] = -0.85, 30.0, -1.8
+    assert clamp_targets(q_des, q, dq, KP, kd)[2] == pytest.approx(-0.837)
+    assert clamp_targets(q_des, q, dq, KP, kd, sdk_limits=False)[2] == pytest.approx(-0.85 + (60 - 35.55 * e) / 50)
+    q, dq, q_des = np.asarray(go1.DEFAULT_JOINT_POS, dtype=float).copy(), np.zeros(12), q.copy()
+    q_des[:] = q
+    q[7], q_des[7] = 4.03, 2.0
+    assert clamp_targets(q_des, q, dq, KP, kd)[7] == pytest.approx(4.03 - 23.7 * e / 50)
+    q[7], dq[7], q_des[7] = 3.2, 20.0, 2.966
+    assert clamp_targets(q_des, q, dq, KP, kd)[7] == pytest.approx(3.2)
+    assert clamp_targets(q_des, q, dq, KP, kd, sdk_limits=False)[7] == pytest.approx(3.2 + (40 - 23.7 * e) / 50)
+
+
 def test_hardware_rules_trip_on_range_temperature_and_battery():
     """A joint 0.2 rad past the SDK's limits (a calf at -2.95: 0.229 past -2.721) trips, one on its stop (a dead
     calf at -2.83: 0.109 past) does not; a motor at 80 C trips (limit 75); a battery at 5 % trips (limit 10), at 0 %
@@ -620,15 +645,14 @@ def test_sigint_damps_before_it_ends(bundle):
 def test_realtime_three_rates(bundle):
     """A short real-time run against the simulated robot in real time: the three activities at their own rates
     (communication 500 Hz, policy 50 Hz, adaptor 25 Hz), with loose tolerances (CI has 2 cores)."""
-    robot = SimRobot()
-    server = SimRobotServer(robot).start()
-    link = UdpLink("127.0.0.1", server.port)
+    robot = Served("ftnet.deploy.sim_robot")  # a process of its own, as a robot is
+    link = UdpLink("127.0.0.1", robot.port)
     ctrl = Controller(bundle, DeployCfg(adaptor_hz=25.0), (0.35, 0.0, 0.0), duration=2.0)
     try:
         run_realtime(ctrl, link, 30.0)
     finally:
         link.close()
-        server.stop()
+        robot.stop()
     out = summary(ctrl)
     assert out["states"] == ["passive", "standup", "stand", "policy", "damping"]
     assert 250 < out["rate_hz"]["comm"] < 550, out["timing"]
@@ -804,22 +828,61 @@ def test_a_dead_communication_thread_is_caught_and_damping_still_goes_out(bundle
     """Real time, the policy walking: the communication thread dies 3 s in (its send raises). The watchdog says so,
     and the damping is sent from the main thread (Kp 0, Kd > 0 in the last commands), not never; the run ends well
     before its 20 s. summary.json's runtime says torch ran on one thread and the collector was off."""
-    robot = SimRobot()
-    server = SimRobotServer(robot).start()
-    link = FlakyLink(UdpLink("127.0.0.1", server.port), fail_at=1500)  # 500 Hz: 3 s in
+    robot = Served("ftnet.deploy.sim_robot")
+    link = FlakyLink(UdpLink("127.0.0.1", robot.port), fail_at=1500)  # 500 Hz: 3 s in
     ctrl = Controller(bundle, DeployCfg(), (0.0, 0.0, 0.0), duration=20.0)
     t0 = time.monotonic()
     try:
         run_realtime(ctrl, link, 30.0)
     finally:
         link.close()
-        server.stop()
+        robot.stop()
     assert time.monotonic() - t0 < 10.0
     why = [e["safety"] for e in ctrl.events if "safety" in e]
     assert why and why[0].startswith("watchdog: the comm thread died (OSError: sendto failed (test))"), why
     assert len(link.sent) > 1500 and np.all(link.sent[-1].kp == 0.0) and np.all(link.sent[-1].kd > 0.0)
     s = summary(ctrl)
     assert s["runtime"]["torch_threads"] == 1 and s["runtime"]["gc"] == "frozen and off during the run"
+
+
+class HangingLink(FlakyLink):
+    """The robot's link, whose ``send`` blocks ``hang_s`` once, at its ``hang_at``-th call (a communication thread
+    that stops beating without dying; ``hung_at`` says when); every other call, the main thread's included, goes
+    through, its time in ``sent_t``."""
+
+    def __init__(self, link, hang_at: int, hang_s: float) -> None:
+        super().__init__(link, fail_at=-1)
+        self.hang_at, self.hang_s, self.hung_at, self.sent_t = hang_at, hang_s, None, []
+
+    def send(self, cmd):
+        if self.calls + 1 == self.hang_at:
+            self.calls += 1
+            self.hung_at = time.monotonic()
+            time.sleep(self.hang_s)
+            return
+        super().send(cmd)
+        self.sent_t.append(time.monotonic())
+
+
+def test_a_communication_thread_that_stops_beating_is_damped_from_the_main_thread(bundle):
+    """Real time, the policy walking: 3 s in, the communication thread's send blocks for 2 s (alive, not beating).
+    The watchdog trips on its beat (the stale_s limit, 0.1 s) while the thread still hangs, and the damping goes out
+    from the main thread: commands with Kp 0 and Kd > 0, the first within 0.3 s of the hang."""
+    robot = Served("ftnet.deploy.sim_robot")
+    link = HangingLink(UdpLink("127.0.0.1", robot.port), hang_at=1500, hang_s=2.0)  # 500 Hz: 3 s in
+    ctrl = Controller(bundle, DeployCfg(), (0.3, 0.0, 0.0), duration=20.0)
+    try:
+        run_realtime(ctrl, link, 30.0)
+    finally:
+        link.close()
+        robot.stop()
+    why = [e["safety"] for e in ctrl.events if "safety" in e]
+    assert why and why[0].startswith("watchdog: the comm thread missed its beat by "), why
+    assert 0.1 <= float(why[0].split(" by ")[1].split(" s")[0]) < 0.3, why  # tripped at its limit, mid-hang
+    after = [(t, c) for t, c in zip(link.sent_t, link.sent) if t > link.hung_at]
+    damping = [t for t, c in after if np.all(c.kp == 0.0) and np.all(c.kd > 0.0)]
+    assert len(damping) > 50 and len(damping) == len(after), (len(damping), len(after))
+    assert damping[0] - link.hung_at < 0.3, damping[0] - link.hung_at
 
 
 def test_the_simulated_robot_starts_afresh_for_each_client():
@@ -934,20 +997,54 @@ def test_feet_calibrated_per_foot_on_a_robot_with_offsets(bundle):
 
 def test_a_bad_network_never_gets_an_unsafe_command(bundle):
     """scripts/deploy/impairments.py's rows, real time through the impairing proxy on loopback (3 s of walking
-    each): a 5 ms delay, 0-5 ms of jitter (which reorders), 10 % loss and bursts of bad-CRC datagrams leave it
+    each; the robot and the proxy each a process of its own): a 5 ms delay, 0-5 ms of jitter (which reorders), 10 % loss and bursts of bad-CRC datagrams leave it
     walking; a 0.3 s outage damps it on the stale-state rule (0.1 s); every command of every row is safe."""
     from conftest import load_script
 
     imp = load_script("deploy/impairments")
-    for name in imp.ROWS:
-        r = imp.run_row(bundle, imp.ROWS[name], 3.0)
-        assert r["safe_commands"], name
+    for name, (r,) in imp.run_rows(bundle, imp.ROWS, 3.0).items():
+        assert r["safe_commands"], (name, r["unsafe"])
         if name.startswith("outage"):
             assert r["ending"] == "stopped by a safety rule" and "stale state" in r["reason"], r
         else:  # it walks on: no safety rule, no fall (a loaded test machine may also slow its rates)
             assert r["ending"] in ("walked", "rates below target"), (name, r["reason"])
         if name.startswith("bad CRC"):
             assert r["bad_crc_dropped"] > 0 and r["proxy"]["corrupted"] > 0
+
+
+def test_the_impaired_line_as_a_process_is_the_rows_impairment(capsys):
+    """impairments.py hands each row to ``python -m ftnet.deploy.impair`` as flags: every field of the row's
+    Impairment arrives as written (the outage's start and length, the burst, the seed), and a field left at None
+    (no outage) stays None; the line prints where it listens, then its counts as one JSON line."""
+    from conftest import load_script
+    from ftnet.deploy import impair
+    from ftnet.deploy.impair import Impairment
+
+    imp = load_script("deploy/impairments")
+    for row in (Impairment(delay_s=0.004, jitter_s=0.002, loss=0.25, crc_burst=7, crc_burst_every_s=0.5,
+                           outage_at_s=1.5, outage_s=0.3, seed=11), Impairment(loss=0.1)):
+        impair.main(["--to", "9", *imp.line_args(row), "--seconds", "0"])
+        out = capsys.readouterr().out.splitlines()
+        assert f"impaired line ({row!r}) listening on 127.0.0.1:" in out[0] and out[0].endswith("to 127.0.0.1:9")
+        assert json.loads(out[-1]) == {"proxy": {"forwarded": 0, "dropped": 0, "corrupted": 0, "outage_dropped": 0}}
+
+
+def test_a_served_process_says_why_it_did_not_start_and_goes_with_its_parent():
+    """ftnet.deploy.served: a server that ends before it listens is an error with its own last words (here
+    argparse's: the line needs --to); and a parent that dies (os._exit, no clean-up) takes its server with it."""
+    with pytest.raises(RuntimeError, match="ftnet.deploy.impair ended .exit 2. before it listened: .*--to"):
+        Served("ftnet.deploy.impair")
+    parent = subprocess.run([sys.executable, "-c", "import os; from ftnet.deploy.served import Served; "
+                             "s = Served('ftnet.deploy.impair', '--to', '9'); print(s.proc.pid, flush=True); os._exit(0)"],
+                            capture_output=True, text=True, timeout=60, env={**os.environ, "PYTHONPATH": str(ROOT / "src")})
+    pid = int(parent.stdout.split()[0])
+    for _ in range(50):
+        if not Path(f"/proc/{pid}").exists() or "zombie" in Path(f"/proc/{pid}/status").read_text():
+            break
+        time.sleep(0.1)
+    else:
+        os.kill(pid, signal.SIGKILL)
+        raise AssertionError("the line outlived the process that started it")
 
 
 def test_a_busy_local_port_is_an_error_not_a_deaf_run(bundle, tmp_path):
@@ -972,9 +1069,8 @@ def test_the_log_is_written_while_it_runs(bundle, tmp_path):
     mlockall were granted. The policy's deadline is 10 periods here, not 3: this test is about the log, and a
     2-core machine running the whole suite once stalled the policy thread 64 ms (the watchdog's own rule has its
     test, ``test_each_rule_ends_in_damping``)."""
-    robot = SimRobot()
-    server = SimRobotServer(robot).start()
-    link = UdpLink("127.0.0.1", server.port)
+    robot = Served("ftnet.deploy.sim_robot")
+    link = UdpLink("127.0.0.1", robot.port)
     ctrl = Controller(bundle, DeployCfg(safety=SafetyCfg(deadline_periods=10.0)), (0.3, 0.0, 0.0), duration=3.0)
     path = tmp_path / "log.jsonl"
     seen = {}
@@ -987,7 +1083,7 @@ def test_the_log_is_written_while_it_runs(bundle, tmp_path):
         run_realtime(ctrl, link, 20.0, keyboard=peek, log_file=path, rt_priority=10)
     finally:
         link.close()
-        server.stop()
+        robot.stop()
     assert seen.get("lines", 0) >= 20, (seen, ctrl.events)  # written while the policy ran, not at the end
     lines = [json.loads(x) for x in path.read_text().splitlines()]
     assert len(lines) == len(ctrl.records) and lines[-1]["k"] == ctrl.records[-1]["k"]

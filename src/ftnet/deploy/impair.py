@@ -4,6 +4,11 @@ reorders datagrams, corrupts bursts of them, or cuts the line for a while.
     proxy = ImpairedProxy(robot_port, Impairment(delay_s=0.005, jitter_s=0.002, loss=0.05)).start()
     link = UdpLink("127.0.0.1", proxy.port)      # the deployment talks to the proxy as to the robot
 
+or, in a process of its own (as a real line is outside the deployment's process; Ctrl-C ends it and prints what it
+forwarded, dropped and corrupted as one JSON line):
+
+    python -m ftnet.deploy.impair --to 8007 --port 8008 --delay_s 0.005 [--jitter_s ..] [--loss ..] [--crc_burst ..]
+
 Each datagram from the client goes on to the robot, and each answer back to the client, after ``delay_s`` plus a
 uniform jitter in [0, ``jitter_s``] (a jitter longer than the send period reorders them), unless dropped (``loss``)
 or inside an outage (``outage_s`` long, from ``outage_at_s`` after the first datagram). Every ``crc_burst_every_s``
@@ -13,12 +18,17 @@ impairment (``tc netem``) needs a module that not every machine has; this needs 
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
 import heapq
+import json
 import random
 import socket
 import threading
 import time
 from dataclasses import dataclass
+
+from ftnet.deploy.served import until_stopped
 
 
 @dataclass(frozen=True)
@@ -37,11 +47,11 @@ class Impairment:
 class ImpairedProxy:
     """The proxy: ``port`` (on 127.0.0.1) is where the client sends; answers go back to whoever sent last."""
 
-    def __init__(self, robot_port: int, impairment: Impairment = Impairment()) -> None:
+    def __init__(self, robot_port: int, impairment: Impairment = Impairment(), port: int = 0) -> None:
         self.robot = ("127.0.0.1", int(robot_port))
         self.imp = impairment
         self.front = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.front.bind(("127.0.0.1", 0))
+        self.front.bind(("127.0.0.1", int(port)))
         self.back = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.back.bind(("127.0.0.1", 0))
         for s in (self.front, self.back):
@@ -128,3 +138,29 @@ class ImpairedProxy:
             t.join(timeout=1.0)
         self.front.close()
         self.back.close()
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--to", type=int, required=True, help="the robot's UDP port on 127.0.0.1")
+    p.add_argument("--port", type=int, default=0, help="where the deployment sends, on 127.0.0.1 (0: a free port)")
+    for f in dataclasses.fields(Impairment):
+        p.add_argument(f"--{f.name}", type=type(f.default) if f.default is not None else float, default=f.default,
+                       help="(default: %(default)s)")
+    p.add_argument("--seconds", type=float, default=None, help="stop after this many seconds (default: Ctrl-C)")
+    a = p.parse_args(argv)
+    imp = Impairment(**{f.name: getattr(a, f.name) for f in dataclasses.fields(Impairment)})
+    try:
+        proxy = ImpairedProxy(a.to, imp, a.port).start()
+    except OSError as e:
+        p.exit(2, f"cannot listen on 127.0.0.1:{a.port}: {e.strerror or e}\n")
+    print(f"[ftnet] impaired line ({imp}) listening on 127.0.0.1:{proxy.port}, to 127.0.0.1:{a.to}", flush=True)
+    try:
+        until_stopped(a.seconds)
+    finally:
+        proxy.stop()
+        print(json.dumps({"proxy": proxy.counts}), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -84,7 +84,16 @@ def clamp_targets(q_des: np.ndarray, q: np.ndarray, dq: np.ndarray, kp: np.ndarr
                   limit: np.ndarray = EFFORT, margin: float = RANGE_MARGIN, sdk_limits: bool = True) -> np.ndarray:
     """``q_des`` within the joint ranges widened by ``margin`` and (``sdk_limits``) within the SDK's limits, then
     within the band where |Kp (q_des - q) - Kd dq| <= limit (a motor with Kp = 0 is left alone). Returns the clamped
-    targets."""
+    targets.
+
+    With ``sdk_limits``, last: no target lies further past the SDK's limits (the robot's stops) than the joint itself.
+    A joint turning fast near a limit shifts the band by Kd dq / Kp, and the band alone would put the target past
+    the stop, ahead of the joint (a calf at -0.85 rad turning at +30 rad/s, asked for -1.8: -0.361, 0.48 past the
+    SDK's -0.837), braking at exactly the effort limit now but pushing on toward the stop as the joint slows; it is
+    held at the limit instead, and the driver saturates at the same braking torque. A joint already past its stop
+    (a robot lying folded, its thigh at 4.03 rad against the SDK's 2.966) keeps the band's target between the stop
+    and the joint (3.556): pulled back in within the torque budget, never pushed further out. Without
+    ``sdk_limits`` (the targets of sim-to-sim, replayed step for step) the band comes last."""
     low, high = JOINT_LOW - margin, JOINT_HIGH + margin
     if sdk_limits:
         low, high = np.maximum(low, SDK_JOINT_LOW), np.minimum(high, SDK_JOINT_HIGH)
@@ -96,6 +105,8 @@ def clamp_targets(q_des: np.ndarray, q: np.ndarray, dq: np.ndarray, kp: np.ndarr
     torque = kp * (out - q) - kd * dq
     out = np.where((kp > 0) & (torque > limit), hi, out)
     out = np.where((kp > 0) & (torque < -limit), lo, out)
+    if sdk_limits:
+        out = np.clip(out, np.minimum(low, q), np.maximum(high, q))
     return out
 
 

@@ -41,6 +41,7 @@ from ftnet.config import FaultCfg, TerrainCfg
 from ftnet.deploy.codec import (BadPacket, LowCmd, LowState, MODE_SERVO, Remote, decode_low_cmd, encode_low_state,
                                 encode_remote, LOW_CMD_SIZE)
 from ftnet.deploy.runtime import FOOT_RAW_PER_NEWTON, collector_off
+from ftnet.deploy.served import until_stopped
 from ftnet import go1
 from ftnet.envs.faults import FAULT_SYNTAX, FaultSpec, FaultState, MjJointLimits, parse_faults
 from ftnet.envs.scene import MODEL_VARIANTS, build_scene
@@ -326,12 +327,8 @@ def main(argv: list[str] | None = None) -> None:
           f"{robot.dt:g} s) listening on {server.host}:{server.port}; faults: "
           f"{', '.join(args.fault) or 'none'}", flush=True)
     try:
-        end = None if args.seconds is None else time.monotonic() + args.seconds
         with collector_off():
-            while end is None or time.monotonic() < end:
-                time.sleep(0.1)
-    except KeyboardInterrupt:
-        pass
+            until_stopped(args.seconds)
     finally:
         server.stop()
 
