@@ -195,9 +195,9 @@ def test_pack_only_brings_back_whole_checkpoints_to_resume_elsewhere(screen, tmp
     whole = tmp_path / "pack.shortfall_s1.model_0.pt"
     original = next(logdir.glob("go1_ft_paper/*_shortfall_s1/model_0.pt"))
     assert whole.read_bytes() == original.read_bytes()
-    with tarfile.open(tmp_path / "pack.tar.gz") as tar:
-        tar.extract("shortfall_s1/model_0.pt", tmp_path / "x", filter="data")
-    actor = torch.load(tmp_path / "x" / "shortfall_s1" / "model_0.pt", weights_only=False)
+    with tarfile.open(tmp_path / "pack.tar.gz") as tar:  # read, not extracted: Debian 12's Python 3.11.2 has no filter=
+        (tmp_path / "actor.pt").write_bytes(tar.extractfile("shortfall_s1/model_0.pt").read())
+    actor = torch.load(tmp_path / "actor.pt", weights_only=False)
     assert "optimizer_state_dict" not in actor and "optimizer_state_dict" in torch.load(whole, weights_only=False)
     elsewhere = tmp_path / "elsewhere" / "go1_ft_paper" / "from_card_shortfall_s1"
     elsewhere.mkdir(parents=True)
