@@ -7,8 +7,8 @@ robot driven through its low-level interface, a state machine, a safety layer, a
     python deploy.py --load_run RUN --robot go1 --robot_ip ROBOT_IP                  # a real Go1: docs/deploy.md first
 
 ``--robot sim`` starts the simulated robot (MuJoCo C, 127.0.0.1; in a process of its own, or with ``--lockstep`` in
-this one) and talks to it with this package's codec; ``--robot go1`` goes through Unitree's Go1 SDK binding to the address you give (no default). Without
-``--duration`` (simulated robot only) an operator drives it: keyboard (s Enter: stand up, then start the policy; q
+this one) and talks to it with this package's codec; ``--robot go1`` goes through Unitree's Go1 SDK binding to the
+address you give (no default). Without ``--duration`` (simulated robot only) an operator drives it: keyboard (s Enter: stand up, then start the policy; q
 Enter: stop; c Enter, standing: calibrate the feet) or the remote (R1 + R2 + A: stand up, then policy; select or L2 + B: e-stop; the sticks: v_x, v_y, yaw
 rate). Ctrl-C damps the motors and ends. The exit status says how it ended (docs/deploy.md, Endings); docs/deploy.md
 is the guide.

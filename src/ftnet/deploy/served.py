@@ -45,7 +45,6 @@ class Served:
         env = dict(os.environ)
         src = str(Path(__file__).resolve().parents[2])  # this package's source, importable in the child
         env["PYTHONPATH"] = src + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
-        self.module = module
         self.proc = subprocess.Popen([sys.executable, "-u", "-m", module, "--port", str(port), *args],
                                      stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                      text=True, env=env, start_new_session=True, preexec_fn=_ends_with_parent)
