@@ -855,7 +855,9 @@ def outcome(ctrl: Controller, result: dict, min_rate_share: float = 0.9) -> tupl
     if ctrl.no_state or ctrl.state is None:
         return "no state", "no state from the robot: nothing arrived"
     if "policy" not in ctrl.states:
-        return "not started", f"the policy never ran (states {' > '.join(ctrl.states)})"
+        damped = [e.get("safety") or e["why"] for e in ctrl.events if "safety" in e or e.get("state") == "damping"]
+        return "not started", f"the policy never ran (states {' > '.join(ctrl.states)})" + (
+            f": {damped[0]}" if damped else "")
     if result["fell"]:
         return "fell", f"fell after {result['policy_s']:.1f} s of policy"
     if result["safety_events"]:

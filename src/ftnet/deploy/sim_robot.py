@@ -203,8 +203,11 @@ class SimRobotServer:
     lockstep: each command steps it once, then the answer goes.
 
     A new client (another address, or, in real time, the first command after ``session_gap_s`` of silence, as when
-    deploy.py is run again from the same port) gets a fresh robot (:meth:`SimRobot.new_session`); ``events`` logs
-    each client and each reset, and ``on_event`` (if given) hears of them as they happen."""
+    deploy.py is run again from the same port) gets a fresh robot (:meth:`SimRobot.new_session`); in real time the
+    first client does too, so that no client's first state finds the robot landing from the server's start (an
+    automatic stand-up begun there once commanded a thigh past its stop, and another run's first stand-up was damped,
+    its rule not recorded); ``events`` logs each client and each reset, and ``on_event`` (if given) hears of them as
+    they happen."""
 
     def __init__(self, robot: SimRobot, port: int = 0, host: str = "127.0.0.1", lockstep: bool = False,
                  session_gap_s: float = 2.0, on_event=None) -> None:
@@ -256,8 +259,10 @@ class SimRobotServer:
                 self.bad_packets += 1
                 continue
             now = time.monotonic()
-            fresh = self._client is not None and (addr != self._client or (
-                not self.lockstep and now - self._last_cmd > self.session_gap_s))
+            if self._client is None:  # real time, the robot has dropped and landed since the server started: a
+                fresh = not self.lockstep  # first client's stand-up starts from the rest pose, as every later one's
+            else:
+                fresh = addr != self._client or (not self.lockstep and now - self._last_cmd > self.session_gap_s)
             if self._client is None or fresh:
                 self._event({"t": now, "client": f"{addr[0]}:{addr[1]}", "robot_reset": fresh})
             self._client, self._last_cmd = addr, now
